@@ -181,6 +181,35 @@ enum Command {
         #[arg(long)]
         phrasings: Option<PathBuf>,
     },
+    /// Run scenario files (or folders of them): the closed loop of camera, model, policy and
+    /// physics per trial, judged against each scenario's [expect] block. Exits non-zero when
+    /// an expectation fails.
+    Run {
+        /// Scenario files or folders of them.
+        #[arg(required = true)]
+        scenarios: Vec<PathBuf>,
+        /// Trials per scenario (default: each scenario's own).
+        #[arg(long)]
+        trials: Option<usize>,
+        /// Seed (default: each scenario's own).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Model SPEC instead of the scenarios' (expectations are then not judged).
+        #[arg(long)]
+        model: Option<String>,
+        /// Policy instead of the scenarios': centroid, random, antipodal, affordance.
+        #[arg(long)]
+        policy: Option<String>,
+        /// Report folder: report.json, summary.md, pictures.
+        #[arg(long, default_value = "graspbed-report")]
+        out: PathBuf,
+        /// Also write JUnit XML here.
+        #[arg(long)]
+        junit: Option<PathBuf>,
+        /// Skip the pictures.
+        #[arg(long)]
+        no_pictures: bool,
+    },
     /// The benchmark's metrics (mAP, AUC, aIoU, MSE) of predictions in a JSON file
     /// {"gt": [[...]], "pred": [[...]], "labels": [...]}, one row per sample.
     Metrics {
@@ -560,6 +589,47 @@ fn run(cli: Cli, text: &mut String) -> Result<()> {
             }
             for text in texts {
                 outln!(out, "{}", serde_json::to_string(&resolver.resolve(&text))?);
+            }
+            Ok(())
+        }
+        Command::Run {
+            scenarios,
+            trials,
+            seed,
+            model,
+            policy,
+            out: dir,
+            junit,
+            no_pictures,
+        } => {
+            let files = run::scenario::scenario_files(&scenarios)?;
+            let options = run::runner::RunOptions {
+                trials,
+                seed,
+                model,
+                policy,
+                progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+            };
+            let report = run::runner::run_and_write(&files, &options, &dir, !no_pictures)?;
+            if let Some(j) = junit {
+                report.write_junit(&j)?;
+            }
+            outln!(out, "{}", report.table());
+            outln!(out, "report: {}", dir.join("report.json").display());
+            let failed: Vec<&str> = report
+                .scenarios
+                .iter()
+                .filter(|s| !s.passed())
+                .map(|s| s.name.as_str())
+                .collect();
+            if !failed.is_empty() {
+                let _ = std::io::Write::write_all(&mut std::io::stdout().lock(), out.as_bytes());
+                out.clear();
+                bail!(
+                    "{} scenario(s) failed their expectations: {}",
+                    failed.len(),
+                    failed.join(", ")
+                );
             }
             Ok(())
         }

@@ -2,6 +2,7 @@
 //! the convex decomposition used as its dynamic collision shape.
 
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 use parry3d::mass_properties::MassProperties;
 use parry3d::shape::SharedShape;
@@ -166,6 +167,8 @@ pub struct ObjectAsset {
     pub stats: MeshStats,
     /// Things that load but deserve the user's attention.
     pub warnings: Vec<String>,
+    /// The exact mesh as a parry shape with its BVH, built on the first nearest-point query.
+    surface: OnceLock<Option<parry3d::shape::TriMesh>>,
 }
 
 impl ObjectAsset {
@@ -336,6 +339,7 @@ impl ObjectAsset {
             friction: options.friction,
             stats,
             warnings,
+            surface: OnceLock::new(),
         })
     }
 
@@ -345,6 +349,41 @@ impl ObjectAsset {
         (0..self.mesh.vertices.len())
             .min_by(|&a, &b| d(a).total_cmp(&d(b)))
             .unwrap_or(0)
+    }
+
+    /// The ground-truth scores at the point of the exact mesh nearest to `point` (mesh
+    /// frame), interpolated over its triangle; `None` when the object has no labels or the
+    /// point is not finite.
+    pub fn labels_at(&self, point: Vector) -> Option<[f32; 18]> {
+        use parry3d::query::PointQueryWithLocation;
+        let labels = self.labels.as_ref()?;
+        if !point.is_finite() {
+            return None;
+        }
+        let surface = self.surface.get_or_init(|| {
+            parry3d::shape::TriMesh::new(self.mesh.vertices.clone(), self.mesh.triangles.clone())
+                .ok()
+        });
+        match surface {
+            Some(trimesh) => {
+                let (_, (triangle, location)) =
+                    trimesh.project_local_point_and_get_location(point, false);
+                let bary = location
+                    .barycentric_coordinates()
+                    .unwrap_or([1.0, 0.0, 0.0]);
+                Some(labels.at_triangle(&self.mesh, triangle as usize, bary))
+            }
+            // A mesh parry cannot index (degenerate): fall back to the nearest vertex.
+            None => Some(labels.scores[self.nearest_vertex(point)]),
+        }
+    }
+
+    /// The same object with another friction coefficient (the friction ladder).
+    pub fn with_friction(&self, friction: f32) -> ObjectAsset {
+        ObjectAsset {
+            friction,
+            ..self.clone()
+        }
     }
 
     /// Mass, kg.

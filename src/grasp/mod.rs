@@ -1,6 +1,16 @@
-//! Grasps and their physical execution: a [`Grasp`] is a TCP pose and an opening; a trial
-//! executes it in a fresh world and records a [`TrialOutcome`].
+//! Grasps, where they come from and how they are judged: a [`Grasp`] is a TCP pose and an
+//! opening; policies propose them from observations, a trial executes one in a world and
+//! records a [`TrialOutcome`], and scoring says whether it held and touched the right part.
 
+pub mod geometry;
+pub mod policy;
+pub mod quality;
+pub mod score;
 pub mod trial;
 
-pub use trial::{Disturbances, FailureCause, Grasp, Phase, TrialConfig, TrialOutcome, run_trial};
+pub use geometry::GripperGeometry;
+pub use policy::{GraspPolicy, Observation, PlannedGrasp, PolicyError, policy_by_name};
+pub use score::{TaskFailure, TaskScore, score_outcome};
+pub use trial::{
+    Disturbances, FailureCause, Grasp, Phase, TrialConfig, TrialOutcome, execute_grasp, run_trial,
+};

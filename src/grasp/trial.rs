@@ -135,7 +135,7 @@ pub enum Phase {
 }
 
 /// Why a trial failed.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum FailureCause {
     /// The open gripper intersects the scene at the pre-grasp or the grasp pose.
     CollisionAtStart,
@@ -182,12 +182,15 @@ pub struct TrialOutcome {
     pub phase: Phase,
     /// The object's rise over the trial, m.
     pub lift_m: f32,
-    /// How far the object moved relative to the hand after closing, m.
+    /// How far the object slid through the fingers after closing (at the grasp point), m.
     pub slip_m: f32,
     /// The object's rotation relative to the hand after closing, rad.
     pub slip_rotation_rad: f32,
     /// Finger-object contacts at the end of the hold (or of the last phase run).
     pub contacts: Vec<FingerContact>,
+    /// Finger-object contacts once the fingers closed, before the lift: where the grasp
+    /// touched, even when it did not hold.
+    pub close_contacts: Vec<FingerContact>,
     /// The actuators' positions once closed.
     pub closed_positions: Vec<f32>,
     /// Simulated steps from the pre-grasp on (settling not included).
@@ -212,6 +215,19 @@ pub fn run_trial(
     }
     let mut world = builder.build();
     world.settle(config.settle_time);
+    execute_grasp(world, gripper, target, grasp, config, seed)
+}
+
+/// Executes `grasp` on object `target` of a world that is already set up and settled (the
+/// world a camera has just observed): pre-grasp, approach, close, lift, hold, disturbances.
+pub fn execute_grasp(
+    world: World,
+    gripper: &Arc<GripperAsset>,
+    target: usize,
+    grasp: &Grasp,
+    config: &TrialConfig,
+    seed: u64,
+) -> TrialOutcome {
     let settle_steps = world.steps();
     Trial {
         world,
@@ -220,6 +236,7 @@ pub fn run_trial(
         start_z: 0.0,
         grip_offset: None,
         settle_steps,
+        close_contacts: Vec::new(),
     }
     .run(gripper, grasp, seed)
 }
@@ -233,6 +250,8 @@ struct Trial<'a> {
     grip_offset: Option<Pose>,
     /// Steps spent settling the scene before the trial proper.
     settle_steps: u64,
+    /// Contacts once closed.
+    close_contacts: Vec<FingerContact>,
 }
 
 impl Trial<'_> {
@@ -281,7 +300,8 @@ impl Trial<'_> {
                 break;
             }
         }
-        if self.world.finger_contacts(self.target).is_empty() {
+        self.close_contacts = self.world.finger_contacts(self.target);
+        if self.close_contacts.is_empty() {
             return self.finish(Phase::Close, Some(FailureCause::NoContact), Vec::new());
         }
         let tcp_now = self.gripper().tcp_pose(&self.world.physics);
@@ -386,18 +406,18 @@ impl Trial<'_> {
         }
     }
 
-    /// The object's displacement and rotation relative to the hand since the fingers closed.
+    /// How far the object slid through the fingers since they closed — the displacement,
+    /// relative to the hand, of the object's material point that sat at the TCP then — and how
+    /// far it turned. Measuring at the grasp point, not the centre of mass, keeps a mug that
+    /// swings on its handle (held, turning about the contacts) apart from one that slides out.
     fn slip(&self) -> (f32, f32) {
         let Some(offset) = self.grip_offset else {
             return (0.0, 0.0);
         };
         let now = self.gripper().tcp_pose(&self.world.physics).inverse()
             * self.world.object_pose(self.target);
-        let com = self.world.objects[self.target]
-            .asset
-            .mass_properties
-            .local_com;
-        let moved = (now * com - offset * com).length();
+        let grasp_point = offset.inverse().translation;
+        let moved = now.transform_point(grasp_point).length();
         let turned = (offset.rotation.inverse() * now.rotation)
             .to_axis_angle()
             .1
@@ -498,6 +518,7 @@ impl Trial<'_> {
             },
             slip_rotation_rad,
             contacts,
+            close_contacts: self.close_contacts,
             closed_positions: self
                 .world
                 .gripper
@@ -576,6 +597,7 @@ mod tests {
             start_z: 0.0,
             grip_offset: None,
             settle_steps: 0,
+            close_contacts: Vec::new(),
         };
         assert_eq!(trial.step(), Ok(()));
         let body = trial.world.objects[0].body;

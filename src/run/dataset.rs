@@ -391,7 +391,7 @@ use crate::sensor::io::{NpyArray, NpzSample, PartialRecord, ShapeRecord};
 use crate::sensor::noise::DepthNoise;
 use crate::sensor::render::{MeshBvhCache, RenderScene};
 use crate::sensor::sampling::{Normalization, SamplingMethod, sample_surface};
-use crate::sensor::{PointCloud, io};
+use crate::sensor::{HitTarget, PointCloud, io};
 use crate::sim::{SimParams, WorldBuilder};
 
 /// Everything `graspbed gen` needs.
@@ -684,7 +684,12 @@ pub fn generate(
                     .look_at(eye, centre, Vector::Z)
                     .build()
                     .map_err(|e| GenError::Options(format!("camera: {e}")))?;
-                let frame = match scene.render(&camera) {
+                let noisy = match scene.render_noisy_near(
+                    &camera,
+                    &options.noise,
+                    derive_seed(options.seed, &[id, "noise", view_id]),
+                    |t| t == HitTarget::Object(0),
+                ) {
                     Ok(f) => f,
                     Err(_) => {
                         dropped.fetch_add(1, Ordering::Relaxed);
@@ -692,21 +697,6 @@ pub fn generate(
                         continue;
                     }
                 };
-                // Only the pixels around the object matter here (3 px covers the kinect
-                // preset's lateral jitter beyond 3.5 sigma).
-                let needed = frame.object_neighbourhood(0, 3);
-                let mut near_object = frame.clone();
-                for (p, keep) in near_object.pixels.iter_mut().zip(&needed) {
-                    if !keep {
-                        *p = None;
-                    }
-                }
-                let noisy = options.noise.apply_where(
-                    &near_object,
-                    derive_seed(options.seed, &[id, "noise", view_id]),
-                    &|from, frame| scene.shadow_mask(from, frame),
-                    Some(&needed),
-                );
                 let seen = noisy.object_cloud(0, &inst.asset);
                 if seen.len() < options.min_object_pixels {
                     dropped.fetch_add(1, Ordering::Relaxed);

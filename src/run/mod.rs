@@ -5,9 +5,15 @@ pub mod bench;
 pub mod check;
 pub mod dataset;
 pub mod demo;
+pub mod episode;
 pub mod eval;
 pub mod metrics;
+pub mod pictures;
 pub mod render;
+pub mod report;
+pub mod runner;
+pub mod scenario;
+pub mod stats;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;

@@ -82,13 +82,19 @@ impl DepthFrame {
     /// The pixels within `radius` pixels (in both image axes) of one that saw object
     /// `index`: what noise with lateral jitter needs to produce that object's returns.
     pub fn object_neighbourhood(&self, index: usize, radius: usize) -> Vec<bool> {
+        self.neighbourhood(radius, |t| t == HitTarget::Object(index))
+    }
+
+    /// The pixels within `radius` pixels (in both image axes) of one whose hit `select`
+    /// accepts.
+    pub fn neighbourhood(&self, radius: usize, select: impl Fn(HitTarget) -> bool) -> Vec<bool> {
         let (w, h) = (
             self.camera.intrinsics.width as usize,
             self.camera.intrinsics.height as usize,
         );
         let mut rows = vec![false; w * h];
         for (i, p) in self.pixels.iter().enumerate() {
-            if p.is_some_and(|p| p.target == HitTarget::Object(index)) {
+            if p.is_some_and(|p| select(p.target)) {
                 let (x, y) = (i % w, i / w);
                 for xx in x.saturating_sub(radius)..=(x + radius).min(w - 1) {
                     rows[y * w + xx] = true;
@@ -103,6 +109,17 @@ impl DepthFrame {
                         out[yy * w + x] = true;
                     }
                 }
+            }
+        }
+        out
+    }
+
+    /// The frame with every pixel outside `keep` turned into no return.
+    pub fn masked(&self, keep: &[bool]) -> DepthFrame {
+        let mut out = self.clone();
+        for (p, k) in out.pixels.iter_mut().zip(keep) {
+            if !k {
+                *p = None;
             }
         }
         out

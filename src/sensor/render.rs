@@ -9,6 +9,7 @@ use rapier3d::math::{Pose, Vector};
 
 use super::camera::Camera;
 use super::frame::{DepthFrame, HitTarget, PixelHit};
+use super::noise::DepthNoise;
 use super::raycast::{MeshBvh, RayScene};
 use crate::asset::ObjectAsset;
 use crate::sim::World;
@@ -129,6 +130,27 @@ impl RenderScene {
             mask[*i] = hit.is_some_and(|h| h.t < (*p - from).length() - 1e-3);
         }
         mask
+    }
+
+    /// Renders one view with `noise` (seeded by `seed`), keeping only the pixels around the
+    /// hits `select` accepts: what a segmented sensor needs of those targets, at a fraction of
+    /// the cost of a noisy full frame. Lateral jitter moves returns by a few pixels, so a
+    /// 3-pixel border (beyond 3.5 sigma of the kinect preset's jitter) is kept too.
+    pub fn render_noisy_near(
+        &self,
+        camera: &Camera,
+        noise: &DepthNoise,
+        seed: u64,
+        select: impl Fn(HitTarget) -> bool,
+    ) -> Result<DepthFrame, RenderError> {
+        let frame = self.render(camera)?;
+        let needed = frame.neighbourhood(3, select);
+        Ok(noise.apply_where(
+            &frame.masked(&needed),
+            seed,
+            &|from, f| self.shadow_mask(from, f),
+            Some(&needed),
+        ))
     }
 
     /// Renders one view. Depths outside the camera's clip range are no returns.

@@ -1,0 +1,139 @@
+//! Grasp policies: from what a robot observes (a partial cloud with normals, the model's
+//! scores, the gripper's geometry) to ranked grasps.
+//!
+//! A policy is handed an [`Observation`], which holds points, normals and predicted scores
+//! and has no field for ground truth: no policy can read the labels, by construction.
+
+mod antipodal;
+mod baseline;
+
+use rand_chacha::ChaCha8Rng;
+use rapier3d::math::{Pose, Rotation, Vector};
+use serde::Serialize;
+
+pub use antipodal::{Antipodal, AntipodalOptions};
+pub use baseline::{Centroid, RandomGrasp};
+
+use super::Grasp;
+use super::geometry::GripperGeometry;
+
+/// What a policy sees, all in the world frame.
+#[derive(Clone, Copy, Debug)]
+pub struct Observation<'a> {
+    /// The target object's observed points.
+    pub points: &'a [[f32; 3]],
+    /// Their unit normals (facing the camera that saw them).
+    pub normals: &'a [[f32; 3]],
+    /// The model's score per point, when a model was asked.
+    pub scores: Option<&'a [f32]>,
+    /// Other observed points of the scene (other objects) the hand must not sweep through.
+    pub obstacles: &'a [[f32; 3]],
+    /// Height of the table plane.
+    pub table_z: f32,
+}
+
+/// A grasp a policy proposes, with why.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PlannedGrasp {
+    /// The grasp to execute.
+    pub grasp: Grasp,
+    /// The planned contacts (points on the cloud, world frame) when the policy chose some.
+    pub contacts: Option<[[f32; 3]; 2]>,
+    /// The contacts' normals, as observed.
+    pub contact_normals: Option<[[f32; 3]; 2]>,
+    /// The policy's ranking score (higher first).
+    pub rank_score: f32,
+}
+
+/// Why a policy could not plan.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PolicyError {
+    /// The policy needs the model's scores and none were given.
+    #[error("policy `{0}` needs a model's scores")]
+    NeedsScores(&'static str),
+    /// The observation is unusable.
+    #[error("the observation is unusable: {0}")]
+    BadObservation(String),
+}
+
+/// A grasp policy.
+pub trait GraspPolicy: Send + Sync {
+    /// The policy's name as written in reports.
+    fn name(&self) -> &'static str;
+
+    /// Whether it reads the model's scores.
+    fn uses_scores(&self) -> bool {
+        false
+    }
+
+    /// Ranked grasps, best first; empty when it finds none.
+    fn propose(
+        &self,
+        observation: &Observation,
+        gripper: &GripperGeometry,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Vec<PlannedGrasp>, PolicyError>;
+}
+
+/// The shipped policies' names.
+pub const POLICY_NAMES: [&str; 4] = ["centroid", "random", "antipodal", "affordance"];
+
+/// The shipped policy called `name`, with default options.
+pub fn policy_by_name(name: &str) -> Option<Box<dyn GraspPolicy>> {
+    Some(match name {
+        "centroid" => Box::new(Centroid),
+        "random" => Box::new(RandomGrasp),
+        "antipodal" => Box::new(Antipodal::new(AntipodalOptions::default())),
+        "affordance" => Box::new(Antipodal::new(AntipodalOptions {
+            score_threshold: Some(0.5),
+            ..AntipodalOptions::default()
+        })),
+        _ => return None,
+    })
+}
+
+/// The TCP orientation with approach `z` and closing axis `y` (made orthogonal to `z`).
+pub fn tcp_rotation(approach: Vector, closing: Vector) -> Rotation {
+    let z = approach.normalize();
+    let y = (closing - z * closing.dot(z)).normalize();
+    let x = y.cross(z);
+    Rotation::from_mat3(&rapier3d::math::Matrix::from_cols(x, y, z))
+}
+
+/// A grasp at `centre` with approach `z`, closing axis `y` and opening `width`.
+pub fn grasp_at(centre: Vector, approach: Vector, closing: Vector, width: f32) -> Grasp {
+    Grasp {
+        tcp: Pose::from_parts(centre, tcp_rotation(approach, closing)),
+        width: Some(width),
+    }
+}
+
+/// Checks the observation's shape: as many normals (and scores) as points, all finite.
+fn check(observation: &Observation) -> Result<(), PolicyError> {
+    let n = observation.points.len();
+    if observation.normals.len() != n {
+        return Err(PolicyError::BadObservation(format!(
+            "{} normals for {n} points",
+            observation.normals.len()
+        )));
+    }
+    if let Some(s) = observation.scores
+        && s.len() != n
+    {
+        return Err(PolicyError::BadObservation(format!(
+            "{} scores for {n} points",
+            s.len()
+        )));
+    }
+    if observation
+        .points
+        .iter()
+        .chain(observation.normals)
+        .any(|p| !p.iter().all(|c| c.is_finite()))
+    {
+        return Err(PolicyError::BadObservation(
+            "a point or normal is not finite".into(),
+        ));
+    }
+    Ok(())
+}

@@ -1,0 +1,571 @@
+//! One trial of the closed loop: place and settle the scene, look at it with the scenario's
+//! cameras, ask the model where to act, let the policy plan, execute the best grasp and score
+//! it. Everything random derives from the trial's seed, so a trial is the same for every
+//! policy and model that runs it (comparisons are paired) and on every thread count.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rapier3d::math::{Pose, Vector};
+use serde::Serialize;
+
+use super::dataset::derive_seed;
+use super::scenario::{CameraSpec, Placement, Scenario, ScenarioError};
+use crate::affordance::model::resolved_label;
+use crate::affordance::model::{GroundTruth, Model, ModelInput};
+use crate::asset::label::Affordance;
+use crate::asset::pose::rotation_from_rpy;
+use crate::asset::{GripperAsset, ObjectAsset};
+use crate::grasp::quality::{ContactPoint, GraspQuality, QualityOptions, grasp_quality};
+use crate::grasp::score::{
+    TaskFailure, TaskScore, score_outcome, score_unexecuted, touching_contacts,
+};
+use crate::grasp::{
+    GraspPolicy, GripperGeometry, Observation, PlannedGrasp, TrialConfig, TrialOutcome,
+    execute_grasp,
+};
+use crate::sensor::render::{MeshBvhCache, RenderScene};
+use crate::sensor::sampling::SamplingMethod;
+use crate::sensor::{Camera, CameraBuilder, DepthFrame, HitTarget, PointCloud};
+use crate::sim::{World, WorldBuilder};
+
+/// What every trial of a scenario shares, loaded once.
+pub struct ScenarioAssets {
+    /// The scenario.
+    pub scenario: Scenario,
+    /// Its gripper.
+    pub gripper: Arc<GripperAsset>,
+    /// The gripper as planners see it.
+    pub geometry: GripperGeometry,
+    /// Its objects, in the scenario's order.
+    pub objects: Vec<Arc<ObjectAsset>>,
+    /// The affordance the task means.
+    pub affordance: Affordance,
+    /// How trials run.
+    pub config: TrialConfig,
+    /// Ray-casting structures of the object meshes.
+    pub bvhs: MeshBvhCache,
+}
+
+impl ScenarioAssets {
+    /// Loads the scenario's gripper and objects and settles what the task means.
+    pub fn load(scenario: Scenario) -> Result<ScenarioAssets, ScenarioError> {
+        let asset_error = |field: &str, e: &dyn std::fmt::Display| ScenarioError::Invalid {
+            path: scenario.file.clone(),
+            line: 0,
+            field: field.into(),
+            message: e.to_string(),
+        };
+        let gripper = Arc::new(
+            GripperAsset::load(&scenario.gripper).map_err(|e| asset_error("gripper", &e))?,
+        );
+        let objects = scenario
+            .objects
+            .iter()
+            .map(|o| ObjectAsset::load(&o.path).map(Arc::new))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| asset_error("object.path", &e))?;
+        let affordance = match scenario
+            .affordance
+            .or_else(|| resolved_label(&scenario.instruction))
+        {
+            Some(a) => a,
+            None => {
+                return Err(asset_error(
+                    "instruction",
+                    &format!(
+                        "`{}` names no affordance: state `affordance = \"...\"`",
+                        scenario.instruction
+                    ),
+                ));
+            }
+        };
+        if objects[scenario.target].labels.is_none() {
+            return Err(asset_error(
+                "object.target",
+                &format!(
+                    "object `{}` has no affordance labels to score contacts against",
+                    objects[scenario.target].name
+                ),
+            ));
+        }
+        let config = scenario.trial.clone();
+        let geometry = GripperGeometry::of(&gripper, config.approach_distance);
+        Ok(ScenarioAssets {
+            scenario,
+            gripper,
+            geometry,
+            objects,
+            affordance,
+            config,
+            bvhs: MeshBvhCache::new(),
+        })
+    }
+}
+
+/// Milliseconds spent in each stage of a trial (the only fields of a report that are not
+/// deterministic).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Timings {
+    /// Placing and settling the scene.
+    pub scene_ms: f64,
+    /// Rendering the views and building the clouds.
+    pub render_ms: f64,
+    /// The model's prediction.
+    pub model_ms: f64,
+    /// The policy's planning.
+    pub plan_ms: f64,
+    /// Executing the grasp (and any friction ladder).
+    pub physics_ms: f64,
+    /// The whole trial.
+    pub total_ms: f64,
+}
+
+/// One rung of the friction ladder.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct FrictionRung {
+    /// Friction coefficient of the fingers and the object.
+    pub friction: f32,
+    /// Whether the same grasp held.
+    pub held: bool,
+}
+
+/// The physical outcome of a trial as reported.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ExecutedGrasp {
+    /// The grasp executed (the policy's best).
+    pub planned: PlannedGrasp,
+    /// How many grasps the policy proposed.
+    pub candidates: usize,
+    /// The physical outcome.
+    pub outcome: TrialOutcome,
+    /// Analytic quality of the contacts that held (or touched).
+    pub quality: Option<GraspQuality>,
+    /// Analytic quality of the planned contacts, as observed.
+    pub planned_quality: Option<GraspQuality>,
+    /// The same grasp at other friction coefficients.
+    pub friction_ladder: Vec<FrictionRung>,
+}
+
+/// Everything recorded of one trial.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TrialRecord {
+    /// Trial index in its scenario.
+    pub trial: usize,
+    /// The trial's seed.
+    pub seed: u64,
+    /// Observed points of the target (before sampling).
+    pub observed_points: usize,
+    /// The grasp and what happened, when one was executed.
+    pub executed: Option<ExecutedGrasp>,
+    /// The task score.
+    pub score: TaskScore,
+    /// What went wrong before the physics, in words.
+    pub error: Option<String>,
+    /// Time spent per stage.
+    pub timings: Timings,
+}
+
+/// A trial's view, kept for pictures.
+pub struct Capture {
+    /// The first camera's frame.
+    pub frame: DepthFrame,
+    /// Index of the target object.
+    pub target: usize,
+    /// The sampled points (world) with the model's scores.
+    pub scored: Vec<([f32; 3], f32)>,
+    /// The executed grasp.
+    pub grasp: Option<PlannedGrasp>,
+    /// Where the fingers touched (world, at observation time).
+    pub contacts: Vec<[f32; 3]>,
+    /// Whether it held.
+    pub held: bool,
+}
+
+/// The seed of trial `index` of `scenario`.
+pub fn trial_seed(scenario: &Scenario, index: usize) -> u64 {
+    derive_seed(
+        scenario.seed,
+        &[&scenario.name, "trial", &index.to_string()],
+    )
+}
+
+/// What the cameras saw of one scene.
+struct Observed {
+    /// The target's sampled cloud (world frame, normals, ground-truth labels).
+    cloud: PointCloud,
+    /// Points of the other objects.
+    obstacles: Vec<[f32; 3]>,
+    /// Target points before sampling.
+    observed: usize,
+    first_frame: Option<DepthFrame>,
+}
+
+/// Runs trial `index` of the scenario with `policy` and `model`; `capture` keeps the view for
+/// a picture.
+pub fn run_episode(
+    assets: &ScenarioAssets,
+    policy: &dyn GraspPolicy,
+    model: &Model,
+    index: usize,
+    capture: bool,
+) -> (TrialRecord, Option<Capture>) {
+    let start = Instant::now();
+    let s = &assets.scenario;
+    let seed = trial_seed(s, index);
+    let mut timings = Timings::default();
+    let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
+    let unexecuted = |failure, error: String, observed, timings: Timings| TrialRecord {
+        trial: index,
+        seed,
+        observed_points: observed,
+        executed: None,
+        score: score_unexecuted(failure),
+        error: Some(error),
+        timings: Timings {
+            total_ms: ms(start),
+            ..timings
+        },
+    };
+
+    let t = Instant::now();
+    let poses = place_objects(assets, seed);
+    let world = settled_world(assets, &poses, None);
+    timings.scene_ms = ms(t);
+
+    let t = Instant::now();
+    let observed = match observe(assets, &world, seed, capture) {
+        Ok(o) => o,
+        Err(e) => return (unexecuted(TaskFailure::NoGraspFound, e, 0, timings), None),
+    };
+    timings.render_ms = ms(t);
+    if observed.cloud.is_empty() {
+        return (
+            unexecuted(
+                TaskFailure::NoGraspFound,
+                "the cameras see none of the target".into(),
+                0,
+                timings,
+            ),
+            None,
+        );
+    }
+
+    let t = Instant::now();
+    let (normalised, _) = observed.cloud.normalized();
+    let input = ModelInput {
+        points: &normalised.points,
+        normals: Some(&normalised.normals),
+        instruction: &s.instruction,
+    };
+    let prediction = model.predict(
+        &input,
+        &GroundTruth {
+            labels: &observed.cloud.labels,
+        },
+    );
+    timings.model_ms = ms(t);
+    let scores = match prediction {
+        Ok(scores) => scores,
+        Err(e) => {
+            return (
+                unexecuted(
+                    TaskFailure::ModelError,
+                    e.to_string(),
+                    observed.observed,
+                    timings,
+                ),
+                None,
+            );
+        }
+    };
+
+    let t = Instant::now();
+    let observation = Observation {
+        points: &observed.cloud.points,
+        normals: &observed.cloud.normals,
+        scores: Some(&scores),
+        obstacles: &observed.obstacles,
+        table_z: 0.0,
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(seed, &["policy", policy.name()]));
+    let planned = policy.propose(&observation, &assets.geometry, &mut rng);
+    timings.plan_ms = ms(t);
+    let planned = match planned {
+        Ok(p) if !p.is_empty() => p,
+        Ok(_) => {
+            return (
+                unexecuted(
+                    TaskFailure::NoGraspFound,
+                    format!("policy `{}` found no grasp", policy.name()),
+                    observed.observed,
+                    timings,
+                ),
+                None,
+            );
+        }
+        Err(e) => {
+            return (
+                unexecuted(
+                    TaskFailure::NoGraspFound,
+                    e.to_string(),
+                    observed.observed,
+                    timings,
+                ),
+                None,
+            );
+        }
+    };
+
+    let t = Instant::now();
+    let best = planned[0].clone();
+    let target = s.target;
+    let observed_pose = world.object_pose(target);
+    let outcome = execute_grasp(
+        world,
+        &assets.gripper,
+        target,
+        &best.grasp,
+        &assets.config,
+        seed,
+    );
+    let friction_ladder = s
+        .friction_ladder
+        .iter()
+        .map(|&mu| {
+            let world = settled_world(assets, &poses, Some(mu));
+            let gripper = Arc::new(GripperAsset {
+                friction: mu,
+                ..(*assets.gripper).clone()
+            });
+            let o = execute_grasp(world, &gripper, target, &best.grasp, &assets.config, seed);
+            FrictionRung {
+                friction: mu,
+                held: o.success,
+            }
+        })
+        .collect();
+    timings.physics_ms = ms(t);
+
+    // The model's score at a contact: that of the nearest sampled point, if one lies within
+    // 2 cm (contacts on parts no camera saw have no prediction).
+    let predicted = |p: [f32; 3]| {
+        let w = observed_pose.transform_point(Vector::from(p));
+        nearest(&observed.cloud.points, w, 0.02).map(|i| scores[i])
+    };
+    let object = &assets.objects[target];
+    let score = score_outcome(
+        &outcome,
+        object,
+        assets.affordance,
+        predicted,
+        s.task_threshold,
+    );
+    let com = object.mass_properties.local_com;
+    let options = QualityOptions {
+        friction: object.friction.min(assets.gripper.friction),
+        ..QualityOptions::default()
+    };
+    let executed_contacts: Vec<ContactPoint> = touching_contacts(&outcome)
+        .iter()
+        .map(|c| ContactPoint {
+            point: Vector::from(c.point),
+            normal: Vector::from(c.normal),
+        })
+        .collect();
+    let quality = grasp_quality(&executed_contacts, com, &options);
+    let planned_quality = best.contacts.zip(best.contact_normals).and_then(|(p, n)| {
+        let to_object = observed_pose.inverse();
+        let contacts: Vec<ContactPoint> = (0..2)
+            .map(|k| ContactPoint {
+                point: to_object.transform_point(Vector::from(p[k])),
+                normal: to_object.rotation * Vector::from(n[k]),
+            })
+            .collect();
+        grasp_quality(&contacts, com, &options)
+    });
+    let capture = capture.then(|| Capture {
+        frame: observed.first_frame.clone().unwrap_or_else(|| DepthFrame {
+            camera: Camera::default_view(Vector::ZERO, 1, 1).expect("a valid default view"),
+            pixels: vec![None],
+        }),
+        target,
+        scored: observed
+            .cloud
+            .points
+            .iter()
+            .copied()
+            .zip(scores.iter().copied())
+            .collect(),
+        grasp: Some(best.clone()),
+        contacts: touching_contacts(&outcome)
+            .iter()
+            .map(|c| {
+                observed_pose
+                    .transform_point(Vector::from(c.point))
+                    .to_array()
+            })
+            .collect(),
+        held: outcome.success,
+    });
+    let record = TrialRecord {
+        trial: index,
+        seed,
+        observed_points: observed.observed,
+        executed: Some(ExecutedGrasp {
+            planned: best,
+            candidates: planned.len(),
+            outcome,
+            quality,
+            planned_quality,
+            friction_ladder,
+        }),
+        score,
+        error: None,
+        timings: Timings {
+            total_ms: ms(start),
+            ..timings
+        },
+    };
+    (record, capture)
+}
+
+/// The index of the point nearest to `p` within `radius`.
+fn nearest(points: &[[f32; 3]], p: Vector, radius: f32) -> Option<usize> {
+    let mut best = (radius * radius, None);
+    for (i, q) in points.iter().enumerate() {
+        let d = Vector::from(*q).distance_squared(p);
+        if d <= best.0 {
+            best = (d, Some(i));
+        }
+    }
+    best.1
+}
+
+/// The objects' poses for a trial: fixed poses as given, rest poses at sampled positions and
+/// yaws, redrawn (up to 100 times) while two footprints overlap.
+pub fn place_objects(assets: &ScenarioAssets, seed: u64) -> Vec<Pose> {
+    let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(seed, &["placement"]));
+    let mut placed: Vec<(Pose, Vector, f32)> = Vec::new();
+    for (o, asset) in assets.scenario.objects.iter().zip(&assets.objects) {
+        let (lo, hi) = asset.mesh.aabb();
+        let radius = ((hi - lo) * Vector::new(0.5, 0.5, 0.0)).length();
+        let fixed = matches!(o.placement, Placement::Pose(_));
+        let draw = |rng: &mut ChaCha8Rng| match &o.placement {
+            Placement::Pose(p) => Pose::from_parts(Vector::from(p.xyz), rotation_from_rpy(p.rpy)),
+            Placement::Rest { x, y, yaw_deg } => {
+                let (u, v, w): (f32, f32, f32) = (rng.random(), rng.random(), rng.random());
+                asset.rest_pose(x.at(u), y.at(v), yaw_deg.at(w).to_radians())
+            }
+        };
+        let footprint =
+            |pose: &Pose| pose.transform_point((lo + hi) / 2.0) * Vector::new(1.0, 1.0, 0.0);
+        let mut pose = draw(&mut rng);
+        // Redraw while the footprint overlaps one placed before; after 100 draws keep the
+        // last and let the settling separate them.
+        for _ in 0..100 {
+            let c = footprint(&pose);
+            if fixed || placed.iter().all(|(_, pc, r)| pc.distance(c) > r + radius) {
+                break;
+            }
+            pose = draw(&mut rng);
+        }
+        placed.push((pose, footprint(&pose), radius));
+    }
+    placed.into_iter().map(|(p, _, _)| p).collect()
+}
+
+/// A world with the objects at `poses`, settled; `friction` overrides the objects' friction.
+fn settled_world(assets: &ScenarioAssets, poses: &[Pose], friction: Option<f32>) -> World {
+    let mut builder = WorldBuilder::new(assets.config.sim);
+    for (asset, pose) in assets.objects.iter().zip(poses) {
+        let asset = match friction {
+            Some(mu) => Arc::new(asset.with_friction(mu)),
+            None => asset.clone(),
+        };
+        builder = builder.object(asset, *pose);
+    }
+    let mut world = builder.build();
+    world.settle(assets.config.settle_time);
+    world
+}
+
+/// The camera of `spec` looking at `centre`.
+pub fn camera_of(spec: &CameraSpec, centre: Vector) -> Result<Camera, String> {
+    let target = spec.look_at.map_or(centre, Vector::from);
+    let eye = match spec.eye {
+        Some(e) => Vector::from(e),
+        None => {
+            let (az, el) = (
+                spec.azimuth_deg.to_radians(),
+                spec.elevation_deg.to_radians(),
+            );
+            target + Vector::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin()) * spec.distance
+        }
+    };
+    CameraBuilder::new(spec.width, spec.height)
+        .fov_y_degrees(spec.fov_y_deg)
+        .look_at(eye, target, Vector::Z)
+        .build()
+        .map_err(|e| e.to_string())
+}
+
+/// Renders every camera (with noise), fuses what each saw of the target and of the other
+/// objects, and samples the target's cloud.
+fn observe(
+    assets: &ScenarioAssets,
+    world: &World,
+    seed: u64,
+    keep_frame: bool,
+) -> Result<Observed, String> {
+    let s = &assets.scenario;
+    let target = s.target;
+    let scene = RenderScene::of_world(world, &assets.bvhs);
+    let (lo, hi) = assets.objects[target].mesh.aabb();
+    let centre = world.object_pose(target).transform_point((lo + hi) / 2.0);
+    let mut target_clouds = Vec::new();
+    let mut obstacle_clouds = Vec::new();
+    let mut first_frame = None;
+    for (k, spec) in s.cameras.iter().enumerate() {
+        let camera = camera_of(spec, centre)?;
+        let frame = scene
+            .render_noisy_near(
+                &camera,
+                &s.noise,
+                derive_seed(seed, &["camera", &k.to_string()]),
+                |t| matches!(t, HitTarget::Object(_)),
+            )
+            .map_err(|e| e.to_string())?;
+        target_clouds.push(frame.object_cloud(target, &assets.objects[target]));
+        for (i, o) in assets.objects.iter().enumerate() {
+            if i != target {
+                obstacle_clouds.push(frame.object_cloud(i, o));
+            }
+        }
+        if keep_frame && first_frame.is_none() {
+            first_frame = Some(frame);
+        }
+    }
+    let fused = PointCloud::fuse(&target_clouds);
+    let observed = fused.len();
+    let cloud = fused.sample(
+        s.points,
+        SamplingMethod::Farthest,
+        derive_seed(seed, &["sample"]),
+    );
+    let obstacles = PointCloud::fuse(&obstacle_clouds)
+        .sample(
+            1024,
+            SamplingMethod::Farthest,
+            derive_seed(seed, &["obstacles"]),
+        )
+        .points;
+    Ok(Observed {
+        cloud,
+        obstacles,
+        observed,
+        first_frame,
+    })
+}

@@ -1,0 +1,515 @@
+//! Runs scenarios: each (scenario, policy, model) cell over its trials, in parallel over
+//! trials with rayon and in a deterministic order, then summarises the cell and checks the
+//! scenario's expectations.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::episode::{Capture, ScenarioAssets, TrialRecord, run_episode};
+use super::scenario::{Expect, Scenario, ScenarioError};
+use super::stats::{Z95, rate, wilson_interval};
+use crate::affordance::model::{Model, ModelMetadata};
+use crate::grasp::score::TaskFailure;
+use crate::grasp::{GraspPolicy, policy_by_name};
+
+/// A policy and a model, by name and SPEC.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub struct CellKey {
+    /// Scenario name.
+    pub scenario: String,
+    /// Policy name.
+    pub policy: String,
+    /// Model SPEC.
+    pub model: String,
+}
+
+/// The summary of one cell.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CellSummary {
+    /// Trials run.
+    pub trials: usize,
+    /// Trials that held.
+    pub held: usize,
+    /// Fraction that held, with its Wilson 95% interval.
+    pub success_rate: f64,
+    /// Lower end.
+    pub success_lo: f64,
+    /// Upper end.
+    pub success_hi: f64,
+    /// Task successes (held, in the region).
+    pub task_successes: usize,
+    /// Task-success rate with its interval.
+    pub task_success_rate: f64,
+    /// Lower end.
+    pub task_success_lo: f64,
+    /// Upper end.
+    pub task_success_hi: f64,
+    /// Fraction of trials whose contacts landed in the region (affordance hit >= the task
+    /// threshold, held or not; trials without contacts count as misses).
+    pub affordance_hit_rate: f64,
+    /// Mean affordance hit over the trials that touched the object.
+    pub mean_affordance_hit: Option<f64>,
+    /// Mean predicted hit over the trials that touched the object where it was seen.
+    pub mean_predicted_hit: Option<f64>,
+    /// Mean planning time, ms.
+    pub mean_plan_ms: f64,
+    /// Mean model time, ms.
+    pub mean_model_ms: f64,
+    /// Mean whole-trial time, ms.
+    pub mean_trial_ms: f64,
+    /// Trials per failure cause.
+    pub failures: BTreeMap<String, usize>,
+}
+
+impl CellSummary {
+    /// Summarises `records`, counting an affordance hit at `threshold`.
+    pub fn of(records: &[TrialRecord], threshold: f32) -> CellSummary {
+        let n = records.len();
+        let held = records.iter().filter(|r| r.score.held).count();
+        let task = records.iter().filter(|r| r.score.task_success).count();
+        let hits = records
+            .iter()
+            .filter(|r| r.score.affordance_hit.is_some_and(|h| h >= threshold))
+            .count();
+        let mean = |v: Vec<f64>| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
+        let mean_ms =
+            |f: fn(&TrialRecord) -> f64| mean(records.iter().map(f).collect()).unwrap_or(0.0);
+        let mut failures = BTreeMap::new();
+        for r in records {
+            if let Some(f) = r.score.failure {
+                *failures.entry(f.name().to_string()).or_insert(0) += 1;
+            }
+        }
+        let (success_lo, success_hi) = wilson_interval(held, n, Z95);
+        let (task_success_lo, task_success_hi) = wilson_interval(task, n, Z95);
+        CellSummary {
+            trials: n,
+            held,
+            success_rate: rate(held, n),
+            success_lo,
+            success_hi,
+            task_successes: task,
+            task_success_rate: rate(task, n),
+            task_success_lo,
+            task_success_hi,
+            affordance_hit_rate: rate(hits, n),
+            mean_affordance_hit: mean(
+                records
+                    .iter()
+                    .filter_map(|r| r.score.affordance_hit.map(f64::from))
+                    .collect(),
+            ),
+            mean_predicted_hit: mean(
+                records
+                    .iter()
+                    .filter_map(|r| r.score.predicted_hit.map(f64::from))
+                    .collect(),
+            ),
+            mean_plan_ms: mean_ms(|r| r.timings.plan_ms),
+            mean_model_ms: mean_ms(|r| r.timings.model_ms),
+            mean_trial_ms: mean_ms(|r| r.timings.total_ms),
+            failures,
+        }
+    }
+
+    /// The most frequent failure cause (ties: the first by name).
+    pub fn main_failure(&self) -> Option<&str> {
+        let mut best: Option<(&str, usize)> = None;
+        for (k, &v) in &self.failures {
+            if best.is_none_or(|(_, b)| v > b) {
+                best = Some((k, v));
+            }
+        }
+        best.map(|(k, _)| k)
+    }
+
+    /// Every expectation of `expect` this summary fails, in words; empty when it passes.
+    pub fn unmet(&self, expect: &Expect) -> Vec<String> {
+        let mut out = Vec::new();
+        let mut bound = |name: &str, value: f64, min: Option<f64>, max: Option<f64>| {
+            if let Some(m) = min
+                && value < m
+            {
+                out.push(format!("{name} {value:.3} < {m}"));
+            }
+            if let Some(m) = max
+                && value > m
+            {
+                out.push(format!("{name} {value:.3} > {m}"));
+            }
+        };
+        bound(
+            "success rate",
+            self.success_rate,
+            expect.min_success_rate,
+            expect.max_success_rate,
+        );
+        bound(
+            "task-success rate",
+            self.task_success_rate,
+            expect.min_task_success_rate,
+            expect.max_task_success_rate,
+        );
+        bound(
+            "affordance-hit rate",
+            self.affordance_hit_rate,
+            expect.min_affordance_hit_rate,
+            None,
+        );
+        if let Some(cause) = &expect.cause
+            && self.main_failure() != Some(cause.as_str())
+        {
+            out.push(format!(
+                "most frequent failure is {}, expected {cause}",
+                self.main_failure().unwrap_or("none")
+            ));
+        }
+        let model_errors = self
+            .failures
+            .get(TaskFailure::ModelError.name())
+            .copied()
+            .unwrap_or(0);
+        if let Some(m) = expect.max_model_errors
+            && model_errors > m
+        {
+            out.push(format!("{model_errors} model errors > {m}"));
+        }
+        out
+    }
+}
+
+/// One cell's results.
+#[derive(Clone, Debug, Serialize)]
+pub struct CellResult {
+    /// Which cell.
+    #[serde(flatten)]
+    pub key: CellKey,
+    /// The model's name and version as it reported them.
+    pub model_metadata: ModelMetadata,
+    /// Per trial, in trial order.
+    pub trials: Vec<TrialRecord>,
+    /// The summary.
+    pub summary: CellSummary,
+}
+
+/// A cell ready to run.
+pub struct Cell {
+    /// Its key.
+    pub key: CellKey,
+    /// The policy.
+    pub policy: Box<dyn GraspPolicy>,
+    /// The model.
+    pub model: Model,
+}
+
+impl Cell {
+    /// The cell of `policy` and model `spec` for `scenario`; errors name the scenario's line
+    /// when the names came from it.
+    pub fn new(
+        scenario: &Scenario,
+        policy: &str,
+        spec: &str,
+        models: &mut ModelPool,
+    ) -> Result<Cell, ScenarioError> {
+        let line_of = |value: &str, located: &super::scenario::Located| {
+            if located.value == value {
+                located.line
+            } else {
+                0
+            }
+        };
+        let policy_box = policy_by_name(policy).ok_or_else(|| ScenarioError::Invalid {
+            path: scenario.file.clone(),
+            line: line_of(policy, &scenario.policy),
+            field: "policy".into(),
+            message: format!(
+                "unknown policy `{policy}`: use {}",
+                crate::grasp::policy::POLICY_NAMES.join(", ")
+            ),
+        })?;
+        let model = models.get(spec).map_err(|message| ScenarioError::Invalid {
+            path: scenario.file.clone(),
+            line: line_of(spec, &scenario.model),
+            field: "model".into(),
+            message,
+        })?;
+        Ok(Cell {
+            key: CellKey {
+                scenario: scenario.name.clone(),
+                policy: policy.into(),
+                model: spec.into(),
+            },
+            policy: policy_box,
+            model,
+        })
+    }
+}
+
+/// Models started once per SPEC and shared by every cell that names them (an external
+/// server is one process for the whole run).
+#[derive(Default)]
+pub struct ModelPool {
+    models: BTreeMap<String, Model>,
+}
+
+impl ModelPool {
+    /// The model of `spec`, started on first use.
+    pub fn get(&mut self, spec: &str) -> Result<Model, String> {
+        if let Some(m) = self.models.get(spec) {
+            return Ok(m.clone());
+        }
+        let m = Model::from_spec(spec).map_err(|e| e.to_string())?;
+        self.models.insert(spec.to_string(), m.clone());
+        Ok(m)
+    }
+}
+
+/// What to run: trial indices per cell (all of them, or a shard's share).
+pub struct RunPlan<'a> {
+    /// The scenario's shared assets.
+    pub assets: &'a ScenarioAssets,
+    /// Cells.
+    pub cells: &'a [Cell],
+    /// Trials per cell.
+    pub trials: usize,
+    /// Which (cell, trial) units this process owns, by their running index.
+    pub owns: &'a (dyn Fn(usize) -> bool + Sync),
+}
+
+/// Runs every owned (cell, trial) unit of `plan` in parallel; results come back per cell in
+/// trial order, whatever the thread count.
+pub fn run_cells(plan: &RunPlan, progress: &ProgressBar) -> Vec<CellResult> {
+    let units: Vec<(usize, usize)> = (0..plan.cells.len())
+        .flat_map(|c| (0..plan.trials).map(move |t| (c, t)))
+        .enumerate()
+        .filter(|(k, _)| (plan.owns)(*k))
+        .map(|(_, u)| u)
+        .collect();
+    let records: Vec<(usize, TrialRecord)> = units
+        .par_iter()
+        .map(|&(c, t)| {
+            let cell = &plan.cells[c];
+            let (record, _) = run_episode(plan.assets, cell.policy.as_ref(), &cell.model, t, false);
+            progress.inc(1);
+            (c, record)
+        })
+        .collect();
+    let threshold = plan.assets.scenario.task_threshold;
+    plan.cells
+        .iter()
+        .enumerate()
+        .map(|(c, cell)| {
+            let trials: Vec<TrialRecord> = records
+                .iter()
+                .filter(|(rc, _)| *rc == c)
+                .map(|(_, r)| r.clone())
+                .collect();
+            CellResult {
+                key: cell.key.clone(),
+                model_metadata: cell.model.metadata(),
+                summary: CellSummary::of(&trials, threshold),
+                trials,
+            }
+        })
+        .collect()
+}
+
+/// Re-runs one trial of a cell keeping its view, for a picture (trials are deterministic, so
+/// it is the trial that was recorded).
+pub fn capture_trial(assets: &ScenarioAssets, cell: &Cell, trial: usize) -> Option<Capture> {
+    run_episode(assets, cell.policy.as_ref(), &cell.model, trial, true).1
+}
+
+/// A progress bar for `n` trials (hidden when stderr is not a terminal).
+pub fn trial_progress(n: usize, label: &str) -> ProgressBar {
+    let bar = ProgressBar::new(n as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} trials ({eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(label.to_string());
+    bar
+}
+
+/// Loads every scenario file, reporting the first that is wrong.
+pub fn load_scenarios(
+    files: &[std::path::PathBuf],
+) -> Result<Vec<Arc<ScenarioAssets>>, ScenarioError> {
+    files
+        .iter()
+        .map(|f| {
+            Scenario::load(f)
+                .and_then(ScenarioAssets::load)
+                .map(Arc::new)
+        })
+        .collect()
+}
+
+/// Options of `graspbed run`.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Trials per scenario instead of the scenarios' own.
+    pub trials: Option<usize>,
+    /// Seed instead of the scenarios' own.
+    pub seed: Option<u64>,
+    /// Model SPEC instead of the scenarios' own.
+    pub model: Option<String>,
+    /// Policy instead of the scenarios' own.
+    pub policy: Option<String>,
+    /// Show progress bars.
+    pub progress: bool,
+}
+
+/// Runs each scenario with its policy and model (or those of `options`) and judges its
+/// expectations. Pictures are not drawn here (see [`capture_trial`]).
+pub fn run_scenarios(
+    files: &[std::path::PathBuf],
+    options: &RunOptions,
+) -> Result<
+    (
+        Vec<Arc<ScenarioAssets>>,
+        Vec<Vec<Cell>>,
+        super::report::RunReport,
+    ),
+    ScenarioError,
+> {
+    let mut scenarios = Vec::new();
+    for f in files {
+        let mut s = Scenario::load(f)?;
+        if let Some(seed) = options.seed {
+            s.seed = seed;
+        }
+        if let Some(t) = options.trials {
+            s.trials = t;
+        }
+        scenarios.push(Arc::new(ScenarioAssets::load(s)?));
+    }
+    let mut models = ModelPool::default();
+    let mut all_cells = Vec::new();
+    let mut reports = Vec::new();
+    for assets in &scenarios {
+        let s = &assets.scenario;
+        let policy = options
+            .policy
+            .clone()
+            .unwrap_or_else(|| s.policy.value.clone());
+        let spec = options
+            .model
+            .clone()
+            .unwrap_or_else(|| s.model.value.clone());
+        let judged = policy == s.policy.value && spec == s.model.value;
+        let cells = vec![Cell::new(s, &policy, &spec, &mut models)?];
+        let progress = if options.progress {
+            trial_progress(s.trials * cells.len(), &s.name)
+        } else {
+            ProgressBar::hidden()
+        };
+        let results = run_cells(
+            &RunPlan {
+                assets,
+                cells: &cells,
+                trials: s.trials,
+                owns: &|_| true,
+            },
+            &progress,
+        );
+        progress.finish_and_clear();
+        let unmet = if judged {
+            results
+                .iter()
+                .flat_map(|r| r.summary.unmet(&s.expect))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        reports.push(scenario_report(assets, results, judged, unmet));
+        all_cells.push(cells);
+    }
+    Ok((
+        scenarios,
+        all_cells,
+        super::report::RunReport {
+            graspbed: env!("CARGO_PKG_VERSION").into(),
+            scenarios: reports,
+        },
+    ))
+}
+
+/// The report of one scenario's cells.
+pub fn scenario_report(
+    assets: &ScenarioAssets,
+    cells: Vec<CellResult>,
+    judged: bool,
+    unmet: Vec<String>,
+) -> super::report::ScenarioReport {
+    let s = &assets.scenario;
+    super::report::ScenarioReport {
+        name: s.name.clone(),
+        file: s.file.display().to_string(),
+        description: s.description.clone(),
+        instruction: s.instruction.clone(),
+        affordance: assets.affordance.name().to_string(),
+        gripper: s.gripper.display().to_string(),
+        expect: s.expect.clone(),
+        judged,
+        unmet,
+        cells,
+        pictures: Vec::new(),
+    }
+}
+
+/// The trials worth a picture: the best (a task success with the highest planned rank, else
+/// the first that held) and the worst (the first failure; else the lowest affordance hit).
+pub fn picture_trials(result: &CellResult) -> Vec<(&'static str, usize)> {
+    let t = &result.trials;
+    let best = t
+        .iter()
+        .find(|r| r.score.task_success)
+        .or_else(|| t.iter().find(|r| r.score.held))
+        .map(|r| r.trial);
+    let worst = t
+        .iter()
+        .find(|r| !r.score.task_success && r.executed.is_some())
+        .or_else(|| {
+            t.iter().min_by(|a, b| {
+                a.score
+                    .affordance_hit
+                    .unwrap_or(0.0)
+                    .total_cmp(&b.score.affordance_hit.unwrap_or(0.0))
+            })
+        })
+        .map(|r| r.trial);
+    let mut out = Vec::new();
+    if let Some(b) = best {
+        out.push(("best", b));
+    }
+    if let Some(w) = worst
+        && Some(w) != best
+    {
+        out.push(("worst", w));
+    }
+    out
+}
+
+/// `graspbed run`: runs the scenarios, draws the pictures (unless `pictures` is false) and
+/// writes the report folder.
+pub fn run_and_write(
+    files: &[std::path::PathBuf],
+    options: &RunOptions,
+    dir: &std::path::Path,
+    pictures: bool,
+) -> anyhow::Result<super::report::RunReport> {
+    let (assets, cells, mut report) = run_scenarios(files, options)?;
+    if pictures {
+        for ((a, cells), s) in assets.iter().zip(&cells).zip(&mut report.scenarios) {
+            s.pictures = super::pictures::write_pictures(a, cells, &s.cells, dir)?;
+        }
+    }
+    report.write_dir(dir)?;
+    Ok(report)
+}

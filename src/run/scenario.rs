@@ -1,0 +1,668 @@
+//! Scenario files (`scenarios/*.toml`): a task as data — the gripper, the objects and how they
+//! are placed, the cameras and their noise, the instruction, the model, the policy, the
+//! disturbances, and the outcome expected.
+//!
+//! Parsing is strict: an unknown or misspelled field, a value of the wrong type, a path that
+//! does not exist, a label, policy or noise preset that graspbed does not know — each is an
+//! error naming the file, the line and the field. The file format is documented in
+//! `scenarios/README.md`.
+//!
+//! Scenarios are read here, not in `asset`: a scenario names things from every layer (noise
+//! models, disturbances, models, policies).
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use toml::Spanned;
+
+use crate::asset::label::Affordance;
+use crate::grasp::policy::POLICY_NAMES;
+use crate::grasp::{Disturbances, TaskFailure, TrialConfig};
+use crate::sensor::DepthNoise;
+
+/// Why a scenario file cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// The file cannot be read.
+    #[error("cannot read {}: {message}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What failed.
+        message: String,
+    },
+    /// Not valid TOML, or not the scenario format (the message names the line and column).
+    #[error("{}: {message}", path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message.
+        message: String,
+    },
+    /// A field's value is not usable.
+    #[error("{}:{line}: field `{field}`: {message}", path.display())]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the value.
+        line: usize,
+        /// The field.
+        field: String,
+        /// What is wrong and what would be right.
+        message: String,
+    },
+}
+
+/// A number, or a range `[lo, hi]` drawn uniformly per trial.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Sampled {
+    /// Always this value.
+    Fixed(f32),
+    /// Uniform in `[lo, hi]`.
+    Range([f32; 2]),
+}
+
+impl Sampled {
+    /// The value for a uniform draw `u` in [0, 1).
+    pub fn at(&self, u: f32) -> f32 {
+        match *self {
+            Sampled::Fixed(v) => v,
+            Sampled::Range([lo, hi]) => lo + (hi - lo) * u,
+        }
+    }
+
+    fn is_valid(&self) -> bool {
+        match *self {
+            Sampled::Fixed(v) => v.is_finite(),
+            Sampled::Range([lo, hi]) => lo.is_finite() && hi.is_finite() && lo <= hi,
+        }
+    }
+}
+
+/// A pose in a file: `{ xyz = [x, y, z], rpy = [roll, pitch, yaw] }`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PoseSpec {
+    /// Position, m.
+    pub xyz: [f32; 3],
+    /// Fixed-axis roll, pitch, yaw, rad.
+    #[serde(default)]
+    pub rpy: [f32; 3],
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ObjectEntry {
+    path: Spanned<String>,
+    #[serde(default)]
+    target: bool,
+    #[serde(default = "zero")]
+    x: Spanned<Sampled>,
+    #[serde(default = "zero")]
+    y: Spanned<Sampled>,
+    #[serde(default = "zero")]
+    yaw_deg: Spanned<Sampled>,
+    pose: Option<PoseSpec>,
+}
+
+fn zero() -> Spanned<Sampled> {
+    Spanned::new(0..0, Sampled::Fixed(0.0))
+}
+
+/// Where a camera looks from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CameraSpec {
+    /// Direction of the eye from the target, about the vertical from +x, degrees (180: from
+    /// the -x side).
+    pub azimuth_deg: f32,
+    /// Height of the eye above the target's horizontal plane, degrees.
+    pub elevation_deg: f32,
+    /// Eye-to-target distance, m.
+    pub distance: f32,
+    /// An explicit eye position instead (m, world).
+    pub eye: Option<[f32; 3]>,
+    /// An explicit point to look at instead of the target object's centre.
+    pub look_at: Option<[f32; 3]>,
+    /// Image width, pixels.
+    pub width: u32,
+    /// Image height, pixels.
+    pub height: u32,
+    /// Vertical field of view, degrees.
+    pub fov_y_deg: f32,
+}
+
+impl Default for CameraSpec {
+    fn default() -> Self {
+        CameraSpec {
+            azimuth_deg: 180.0,
+            elevation_deg: 30.0,
+            distance: 0.5,
+            eye: None,
+            look_at: None,
+            width: 320,
+            height: 240,
+            fov_y_deg: 45.0,
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum NoiseEntry {
+    Preset(String),
+    Full(DepthNoise),
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SensorEntry {
+    #[serde(default = "no_noise")]
+    noise: Spanned<NoiseEntry>,
+    #[serde(default = "default_points")]
+    points: usize,
+}
+
+fn no_noise() -> Spanned<NoiseEntry> {
+    Spanned::new(0..0, NoiseEntry::Preset("none".into()))
+}
+
+fn default_points() -> usize {
+    2048
+}
+
+impl Default for SensorEntry {
+    fn default() -> Self {
+        SensorEntry {
+            noise: no_noise(),
+            points: default_points(),
+        }
+    }
+}
+
+/// What a scenario expects of a run; every bound is optional.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Expect {
+    /// Lowest acceptable fraction of trials that held.
+    pub min_success_rate: Option<f64>,
+    /// Highest acceptable fraction of trials that held.
+    pub max_success_rate: Option<f64>,
+    /// Lowest acceptable task-success rate.
+    pub min_task_success_rate: Option<f64>,
+    /// Highest acceptable task-success rate (for tasks that should fail).
+    pub max_task_success_rate: Option<f64>,
+    /// Lowest acceptable fraction of trials whose contacts landed in the region.
+    pub min_affordance_hit_rate: Option<f64>,
+    /// The most frequent failure cause must be this one.
+    pub cause: Option<String>,
+    /// At most this many trials may end in a model error.
+    pub max_model_errors: Option<usize>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScenarioFile {
+    name: String,
+    #[serde(default)]
+    description: String,
+    #[serde(default)]
+    seed: u64,
+    #[serde(default = "default_trials")]
+    trials: usize,
+    gripper: Spanned<String>,
+    instruction: String,
+    affordance: Option<Spanned<String>>,
+    #[serde(default = "default_model")]
+    model: Spanned<String>,
+    #[serde(default = "default_policy")]
+    policy: Spanned<String>,
+    #[serde(default = "default_threshold")]
+    task_threshold: f32,
+    #[serde(default = "no_ladder")]
+    friction_ladder: Spanned<Vec<f32>>,
+    #[serde(rename = "object")]
+    objects: Spanned<Vec<ObjectEntry>>,
+    #[serde(rename = "camera", default)]
+    cameras: Vec<CameraSpec>,
+    #[serde(default)]
+    sensor: SensorEntry,
+    disturbances: Option<Disturbances>,
+    #[serde(default)]
+    trial: TrialConfig,
+    #[serde(default)]
+    expect: Expect,
+}
+
+fn default_trials() -> usize {
+    20
+}
+
+fn default_model() -> Spanned<String> {
+    Spanned::new(0..0, "oracle".into())
+}
+
+fn default_policy() -> Spanned<String> {
+    Spanned::new(0..0, "affordance".into())
+}
+
+fn no_ladder() -> Spanned<Vec<f32>> {
+    Spanned::new(0..0, Vec::new())
+}
+
+fn default_threshold() -> f32 {
+    0.5
+}
+
+/// How an object is placed: a fixed pose, or a rest pose at sampled x, y and yaw.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub enum Placement {
+    /// Exactly this pose (the scene settles from it).
+    Pose(PoseSpec),
+    /// Standing in its rest pose at (x, y), turned by yaw (degrees), each fixed or drawn per
+    /// trial.
+    Rest {
+        /// x, m.
+        x: Sampled,
+        /// y, m.
+        y: Sampled,
+        /// Yaw, degrees.
+        yaw_deg: Sampled,
+    },
+}
+
+/// One object of a scenario.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ScenarioObject {
+    /// The object folder (resolved).
+    pub path: PathBuf,
+    /// Its placement.
+    pub placement: Placement,
+}
+
+/// A model SPEC or policy name with the line it came from, for errors found when it is used.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Located {
+    /// The text.
+    pub value: String,
+    /// Its line in the scenario file (0 when it was not in the file).
+    pub line: usize,
+}
+
+/// A validated scenario.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Scenario {
+    /// The file it came from.
+    pub file: PathBuf,
+    /// Its name.
+    pub name: String,
+    /// What it tests.
+    pub description: String,
+    /// The seed every trial's random choices derive from.
+    pub seed: u64,
+    /// Trials per run.
+    pub trials: usize,
+    /// The gripper folder (resolved).
+    pub gripper: PathBuf,
+    /// The objects; `target` is the one to grasp.
+    pub objects: Vec<ScenarioObject>,
+    /// Index of the object to grasp.
+    pub target: usize,
+    /// The cameras (at least one).
+    pub cameras: Vec<CameraSpec>,
+    /// Depth noise.
+    pub noise: DepthNoise,
+    /// Points sampled from the observed cloud for the model.
+    pub points: usize,
+    /// The instruction given to the model.
+    pub instruction: String,
+    /// The affordance the task means, when stated (otherwise the resolver's label).
+    pub affordance: Option<Affordance>,
+    /// The model SPEC.
+    pub model: Located,
+    /// The policy name.
+    pub policy: Located,
+    /// Affordance-hit fraction a task success needs.
+    pub task_threshold: f32,
+    /// Friction coefficients to rerun each held grasp at (empty: no ladder).
+    pub friction_ladder: Vec<f32>,
+    /// How each trial runs: timings, thresholds and the disturbances after the hold
+    /// (`[trial]`, with `[disturbances]` as a shorthand for `[trial.disturbances]`).
+    pub trial: TrialConfig,
+    /// What the run must show.
+    pub expect: Expect,
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        Scenario::parse(path, &text)
+    }
+
+    /// Validates the text of a scenario file; `path` names it in errors and anchors its
+    /// relative paths.
+    pub fn parse(path: &Path, text: &str) -> Result<Scenario, ScenarioError> {
+        let file: ScenarioFile = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        let v = Validator { path, text };
+        let gripper = v.resolve(&file.gripper, "gripper", "gripper.toml")?;
+        if file.objects.get_ref().is_empty() {
+            return Err(v.invalid(
+                file.objects.span(),
+                "object",
+                "a scenario needs at least one [[object]]",
+            ));
+        }
+        let mut objects = Vec::new();
+        let mut targets = Vec::new();
+        for (i, o) in file.objects.get_ref().iter().enumerate() {
+            let path = v.resolve(&o.path, "object.path", "object.toml")?;
+            for (field, value) in [("x", &o.x), ("y", &o.y), ("yaw_deg", &o.yaw_deg)] {
+                if !value.get_ref().is_valid() {
+                    return Err(v.invalid(
+                        value.span(),
+                        &format!("object.{field}"),
+                        "give a number or a range [lo, hi] with lo <= hi",
+                    ));
+                }
+            }
+            if o.target {
+                targets.push(i);
+            }
+            let placement = match o.pose {
+                Some(p) => Placement::Pose(p),
+                None => Placement::Rest {
+                    x: *o.x.get_ref(),
+                    y: *o.y.get_ref(),
+                    yaw_deg: *o.yaw_deg.get_ref(),
+                },
+            };
+            objects.push(ScenarioObject { path, placement });
+        }
+        let target = match targets.as_slice() {
+            [] => 0,
+            [t] => *t,
+            _ => {
+                return Err(v.invalid(
+                    file.objects.span(),
+                    "object.target",
+                    "only one object can be the target",
+                ));
+            }
+        };
+        let noise = match file.sensor.noise.get_ref() {
+            NoiseEntry::Preset(name) => DepthNoise::preset(name).ok_or_else(|| {
+                v.invalid(
+                    file.sensor.noise.span(),
+                    "sensor.noise",
+                    format!("unknown noise preset `{name}`: use none, gaussian or kinect"),
+                )
+            })?,
+            NoiseEntry::Full(n) => *n,
+        };
+        if file.sensor.points == 0 {
+            return Err(v.invalid(0..0, "sensor.points", "sample at least one point"));
+        }
+        let affordance = match &file.affordance {
+            None => None,
+            Some(a) => Some(Affordance::parse(a.get_ref()).ok_or_else(|| {
+                v.invalid(
+                    a.span(),
+                    "affordance",
+                    format!(
+                        "`{}` is not one of the 18 labels ({})",
+                        a.get_ref(),
+                        Affordance::ALL.map(|l| l.name()).join(", ")
+                    ),
+                )
+            })?),
+        };
+        if !POLICY_NAMES.contains(&file.policy.get_ref().as_str()) {
+            return Err(v.invalid(
+                file.policy.span(),
+                "policy",
+                format!(
+                    "unknown policy `{}`: use {}",
+                    file.policy.get_ref(),
+                    POLICY_NAMES.join(", ")
+                ),
+            ));
+        }
+        if let Some(c) = &file.expect.cause
+            && !TaskFailure::all_names().contains(&c.as_str())
+        {
+            return Err(v.invalid(
+                0..0,
+                "expect.cause",
+                format!(
+                    "unknown failure cause `{c}`: use {}",
+                    TaskFailure::all_names().join(", ")
+                ),
+            ));
+        }
+        if file
+            .friction_ladder
+            .get_ref()
+            .iter()
+            .any(|&m| !(m.is_finite() && m > 0.0))
+        {
+            return Err(v.invalid(
+                file.friction_ladder.span(),
+                "friction_ladder",
+                "friction coefficients must be positive numbers",
+            ));
+        }
+        if !(0.0..=1.0).contains(&file.task_threshold) {
+            return Err(v.invalid(0..0, "task_threshold", "a fraction in [0, 1]"));
+        }
+        let cameras = if file.cameras.is_empty() {
+            vec![CameraSpec::default()]
+        } else {
+            file.cameras
+        };
+        Ok(Scenario {
+            file: path.to_path_buf(),
+            name: file.name,
+            description: file.description,
+            seed: file.seed,
+            trials: file.trials,
+            gripper,
+            objects,
+            target,
+            cameras,
+            noise,
+            points: file.sensor.points,
+            instruction: file.instruction,
+            affordance,
+            model: v.located(&file.model),
+            policy: v.located(&file.policy),
+            task_threshold: file.task_threshold,
+            friction_ladder: file.friction_ladder.into_inner(),
+            trial: TrialConfig {
+                disturbances: file.disturbances.unwrap_or(file.trial.disturbances.clone()),
+                ..file.trial
+            },
+            expect: file.expect,
+        })
+    }
+
+    /// An error about a located value of this scenario (a model SPEC that will not start,
+    /// say), naming the file and line.
+    pub fn error_at(&self, at: &Located, field: &str, message: impl Into<String>) -> ScenarioError {
+        ScenarioError::Invalid {
+            path: self.file.clone(),
+            line: at.line,
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// The scenario files a list of paths names: files as they are, folders by their `*.toml`
+/// files in name order.
+pub fn scenario_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, ScenarioError> {
+    let mut out = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let mut files: Vec<PathBuf> = std::fs::read_dir(p)
+                .map_err(|e| ScenarioError::Io {
+                    path: p.clone(),
+                    message: e.to_string(),
+                })?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.extension().is_some_and(|x| x == "toml"))
+                .collect();
+            files.sort();
+            out.extend(files);
+        } else {
+            out.push(p.clone());
+        }
+    }
+    Ok(out)
+}
+
+struct Validator<'a> {
+    path: &'a Path,
+    text: &'a str,
+}
+
+impl Validator<'_> {
+    fn line(&self, span: Range<usize>) -> usize {
+        if span == (0..0) {
+            return 0;
+        }
+        self.text[..span.start.min(self.text.len())]
+            .bytes()
+            .filter(|&b| b == b'\n')
+            .count()
+            + 1
+    }
+
+    fn invalid(
+        &self,
+        span: Range<usize>,
+        field: &str,
+        message: impl Into<String>,
+    ) -> ScenarioError {
+        ScenarioError::Invalid {
+            path: self.path.to_path_buf(),
+            line: self.line(span),
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+
+    fn located(&self, s: &Spanned<String>) -> Located {
+        Located {
+            value: s.get_ref().clone(),
+            line: self.line(s.span()),
+        }
+    }
+
+    /// A relative asset path is looked up from the scenario's folder, then from its parent
+    /// (a project with robots/, objects/ and scenarios/ side by side), then among the assets
+    /// graspbed ships.
+    fn resolve(
+        &self,
+        value: &Spanned<String>,
+        field: &str,
+        marker: &str,
+    ) -> Result<PathBuf, ScenarioError> {
+        let rel = Path::new(value.get_ref());
+        let dir = self.path.parent().unwrap_or(Path::new("."));
+        let candidates: Vec<PathBuf> = if rel.is_absolute() {
+            vec![rel.to_path_buf()]
+        } else {
+            let mut c = vec![dir.join(rel)];
+            if let Some(parent) = dir.parent() {
+                c.push(parent.join(rel));
+            }
+            c.push(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel));
+            c
+        };
+        candidates
+            .into_iter()
+            .find(|c| c.join(marker).is_file() || (c.is_file() && marker != "gripper.toml"))
+            .ok_or_else(|| {
+                self.invalid(
+                    value.span(),
+                    field,
+                    format!(
+                        "no {marker} at `{}` (looked from the scenario's folder, its parent and graspbed's shipped assets)",
+                        value.get_ref()
+                    ),
+                )
+            })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Scenario, ScenarioError> {
+        Scenario::parse(
+            &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/test.toml"),
+            text,
+        )
+    }
+
+    const MINIMAL: &str = r#"
+name = "mug"
+gripper = "robots/franka_like"
+instruction = "Which part of the mug should I hold?"
+[[object]]
+path = "objects/mug_000"
+yaw_deg = [60.0, 120.0]
+"#;
+
+    #[test]
+    fn a_minimal_scenario_takes_the_defaults() {
+        let s = parse(MINIMAL).unwrap();
+        assert_eq!(s.trials, 20);
+        assert_eq!(s.model.value, "oracle");
+        assert_eq!(s.policy.value, "affordance");
+        assert_eq!(s.cameras, vec![CameraSpec::default()]);
+        assert!(s.gripper.join("gripper.toml").is_file());
+        assert!(matches!(
+            s.objects[0].placement,
+            Placement::Rest {
+                yaw_deg: Sampled::Range([60.0, 120.0]),
+                ..
+            }
+        ));
+    }
+
+    #[test]
+    fn mistakes_name_the_line_and_field() {
+        let typo = MINIMAL.replace("yaw_deg", "yaw_dge");
+        let e = parse(&typo).unwrap_err().to_string();
+        assert!(e.contains("yaw_dge") && e.contains("line 7"), "{e}");
+        let policy = format!("{MINIMAL}\n");
+        let policy = policy.replace("instruction =", "policy = \"antipodall\"\ninstruction =");
+        let e = parse(&policy).unwrap_err().to_string();
+        assert!(
+            e.contains(":4: field `policy`") && e.contains("antipodall"),
+            "{e}"
+        );
+        let missing = MINIMAL.replace("mug_000", "mug_999");
+        let e = parse(&missing).unwrap_err().to_string();
+        assert!(
+            e.contains(":6: field `object.path`") && e.contains("mug_999"),
+            "{e}"
+        );
+        let range = MINIMAL.replace("[60.0, 120.0]", "[120.0, 60.0]");
+        assert!(parse(&range).unwrap_err().to_string().contains(":7:"));
+        let label = format!("affordance = \"hold\"\n{MINIMAL}");
+        let e = parse(&label).unwrap_err().to_string();
+        assert!(e.contains(":1: field `affordance`"), "{e}");
+    }
+}
