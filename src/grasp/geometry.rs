@@ -43,6 +43,8 @@ pub struct GripperGeometry {
     pub pad_half_width: f32,
     /// The pads' length along the approach, centred on the TCP, m.
     pub pad_depth: f32,
+    /// How far the fingertips reach beyond the TCP along the approach, m.
+    pub tip_reach: f32,
     /// How far behind the grasp the approach starts, m.
     pub approach_distance: f32,
     /// Distance the hand keeps from observed points and the table, m.
@@ -75,11 +77,21 @@ impl GripperGeometry {
             0.01
         };
         let pad_depth = (2.0 * tip).clamp(0.01, 0.04);
+        // The fingertips proper: the farthest any finger collider reaches.
+        let reach = open
+            .iter()
+            .map(|b| b.max.z)
+            .fold(f32::NEG_INFINITY, f32::max);
         GripperGeometry {
             asset: asset.clone(),
             max_opening: asset.max_opening(),
             pad_half_width,
             pad_depth,
+            tip_reach: if reach.is_finite() {
+                reach.max(tip)
+            } else {
+                tip
+            },
             approach_distance,
             margin: 0.002,
         }

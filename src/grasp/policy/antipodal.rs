@@ -28,6 +28,8 @@ pub struct AntipodalOptions {
     pub min_width: f32,
     /// Approach directions tried per pair, spread around the closing axis.
     pub approach_steps: usize,
+    /// The lever (m) of gravity about the closing axis at which a pair's rank halves.
+    pub torque_lever: f32,
     /// Only points the model scores at least this much may be contacts (`affordance`).
     pub score_threshold: Option<f32>,
 }
@@ -42,10 +44,14 @@ impl Default for AntipodalOptions {
             clearance: 0.01,
             min_width: 0.004,
             approach_steps: 12,
+            torque_lever: 0.03,
             score_threshold: None,
         }
     }
 }
+
+/// How far (sine of the angle) a contact's surface may face the palm.
+const WEDGE: f32 = 0.1;
 
 /// The antipodal sampler (`antipodal`), or with a score threshold, `affordance`.
 pub struct Antipodal {
@@ -108,7 +114,8 @@ impl GraspPolicy for Antipodal {
         let eligible: Vec<usize> = (0..points.len())
             .filter(|&i| scores.is_none_or(|(t, s)| s[i] >= t))
             .collect();
-        let pairs = self.pairs(&points, &normals, &eligible, scores, gripper, rng);
+        let centroid = points.iter().copied().sum::<Vector>() / points.len().max(1) as f32;
+        let pairs = self.pairs(&points, &normals, &eligible, scores, centroid, gripper, rng);
 
         // The hand must not sweep through any observed point, of this object or another.
         let obstacles: Vec<[f32; 3]> = observation
@@ -118,16 +125,27 @@ impl GraspPolicy for Antipodal {
             .copied()
             .collect();
         // Where along the pads the contacts sit (TCP frame z; the TCP is the pads' centre):
-        // centred, then nearer the fingertips, then deeper towards the palm.
-        let depths = [0.0, gripper.pad_depth * 0.25, -gripper.pad_depth * 0.25];
+        // centred, nearer the fingertips, deeper towards the palm, and at the very tips (how
+        // a flat object lying on the table is pinched).
+        let depths = [
+            0.0,
+            gripper.pad_depth * 0.25,
+            -gripper.pad_depth * 0.25,
+            (gripper.tip_reach - 0.004).max(0.0),
+        ];
         let mut out = Vec::new();
         for pair in pairs {
             let (p, q) = (points[pair.p], points[pair.q]);
             let closing = (q - p).normalize();
             let width = gripper.opening_for((q - p).length(), o.clearance);
             let centre = (p + q) / 2.0;
+            let (np, nq) = (normals[pair.p], normals[pair.q]);
+            // A contact whose surface faces the palm is a wedge: the squeeze pushes the object
+            // out towards the fingertips (a rounded handle pops out from under the pads).
+            let wedge_free = |z: &Vector| np.dot(*z) >= -WEDGE && nq.dot(*z) >= -WEDGE;
             let found = approaches(closing, o.approach_steps)
                 .into_iter()
+                .filter(wedge_free)
                 .find_map(|z| {
                     depths.iter().find_map(|&d| {
                         let g = grasp_at(centre - z * d, z, closing, width);
@@ -159,6 +177,7 @@ impl Antipodal {
         normals: &[Vector],
         eligible: &[usize],
         scores: Option<(f32, &[f32])>,
+        centroid: Vector,
         gripper: &GripperGeometry,
         rng: &mut ChaCha8Rng,
     ) -> Vec<Pair> {
@@ -189,10 +208,18 @@ impl Antipodal {
                 if antipodality < cos_cone {
                     continue;
                 }
-                let rank = match scores {
-                    Some((_, s)) => antipodality * (s[a] + s[b]) / 2.0,
-                    None => antipodality,
-                };
+                // Gravity's torque about the closing axis is held by torsional friction
+                // alone, the weakest part of a two-finger grasp: prefer grasps whose axis
+                // passes near the vertical through the cloud's centroid (its lever in m).
+                let lever = ((centroid - (p + points[b]) / 2.0).cross(Vector::Z))
+                    .dot(u)
+                    .abs();
+                let stability = 1.0 / (1.0 + lever / o.torque_lever);
+                let rank = stability
+                    * match scores {
+                        Some((_, s)) => antipodality * (s[a] + s[b]) / 2.0,
+                        None => antipodality,
+                    };
                 best.push(Pair {
                     p: a,
                     q: b,
