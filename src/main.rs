@@ -210,6 +210,40 @@ enum Command {
         #[arg(long)]
         no_pictures: bool,
     },
+    /// Compare policies (and models) on scenarios: every cell runs the same seeded trials;
+    /// prints a table per scenario and overall with Wilson 95% intervals and writes CSV,
+    /// JSON, Markdown and bar charts.
+    Compare {
+        /// Scenario files or folders of them.
+        #[arg(required = true)]
+        scenarios: Vec<PathBuf>,
+        /// Policies, comma separated: centroid, random, antipodal, affordance.
+        #[arg(long, value_delimiter = ',', required = true)]
+        policies: Vec<String>,
+        /// Model SPECs, comma separated (default: each scenario's own).
+        #[arg(long, value_delimiter = ',')]
+        models: Vec<String>,
+        /// Trials per (scenario, policy, model) cell.
+        #[arg(long, default_value_t = run::compare::DEFAULT_TRIALS)]
+        trials: usize,
+        /// Output folder.
+        #[arg(long, default_value = "graspbed-compare")]
+        out: PathBuf,
+        /// This process's shard I/N (default: from SLURM_ARRAY_TASK_ID/COUNT or
+        /// JOB_COMPLETION_INDEX with GRASPBED_SHARDS, else the whole job). A shard writes its
+        /// share; join the shares with `graspbed compare-merge`.
+        #[arg(long, value_parser = Shard::parse)]
+        shard: Option<Shard>,
+    },
+    /// Join the shards of a sharded `compare` into its tables, CSV, JSON, Markdown and charts.
+    CompareMerge {
+        /// Shard files or the folders holding them.
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long, default_value = "graspbed-compare")]
+        out: PathBuf,
+    },
     /// The benchmark's metrics (mAP, AUC, aIoU, MSE) of predictions in a JSON file
     /// {"gt": [[...]], "pred": [[...]], "labels": [...]}, one row per sample.
     Metrics {
@@ -631,6 +665,65 @@ fn run(cli: Cli, text: &mut String) -> Result<()> {
                     failed.join(", ")
                 );
             }
+            Ok(())
+        }
+        Command::Compare {
+            scenarios,
+            policies,
+            models,
+            trials,
+            out: dir,
+            shard,
+        } => {
+            let shard = match shard {
+                Some(s) => Some(s),
+                None => Shard::from_env(|k| std::env::var(k).ok()).map_err(anyhow::Error::msg)?,
+            }
+            .filter(|s| s.count > 1);
+            let options = run::compare::CompareOptions {
+                scenarios: run::scenario::scenario_files(&scenarios)?,
+                policies,
+                models,
+                trials,
+                shard,
+                progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+            };
+            let part = run::compare::run_comparison(&options)?;
+            if shard.is_some() {
+                let file = run::compare::write_part(&part, &dir)?;
+                outln!(
+                    out,
+                    "shard {}/{} written to {}: join the shards with `graspbed compare-merge {}`",
+                    part.shard[0],
+                    part.shard[1],
+                    file.display(),
+                    dir.display()
+                );
+                return Ok(());
+            }
+            let comparison = run::compare::Comparison::of(&part);
+            comparison.write_dir(&dir)?;
+            outln!(out, "{}", comparison.table());
+            outln!(
+                out,
+                "written: {}/compare.{{csv,json,md}}, task_success.png, success.png",
+                dir.display()
+            );
+            Ok(())
+        }
+        Command::CompareMerge { shards, out: dir } => {
+            let parts = run::compare::shard_files(&shards)?
+                .iter()
+                .map(|f| run::compare::read_part(f))
+                .collect::<Result<Vec<_>, _>>()?;
+            let comparison = run::compare::Comparison::of(&run::compare::merge_parts(&parts)?);
+            comparison.write_dir(&dir)?;
+            outln!(out, "{}", comparison.table());
+            outln!(
+                out,
+                "written: {}/compare.{{csv,json,md}}, task_success.png, success.png",
+                dir.display()
+            );
             Ok(())
         }
         Command::Metrics {

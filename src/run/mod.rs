@@ -2,7 +2,9 @@
 //! the demo and the benchmarks.
 
 pub mod bench;
+pub mod chart;
 pub mod check;
+pub mod compare;
 pub mod dataset;
 pub mod demo;
 pub mod episode;

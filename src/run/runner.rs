@@ -17,7 +17,7 @@ use crate::grasp::score::TaskFailure;
 use crate::grasp::{GraspPolicy, policy_by_name};
 
 /// A policy and a model, by name and SPEC.
-#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, serde::Deserialize)]
 pub struct CellKey {
     /// Scenario name.
     pub scenario: String,
@@ -65,23 +65,63 @@ pub struct CellSummary {
     pub failures: BTreeMap<String, usize>,
 }
 
+/// What a summary needs of one trial (and what a comparison shard keeps of it).
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
+pub struct TrialStats {
+    /// Trial index.
+    pub trial: usize,
+    /// It held.
+    pub held: bool,
+    /// It was a task success.
+    pub task_success: bool,
+    /// Its affordance hit.
+    pub affordance_hit: Option<f32>,
+    /// Its predicted hit.
+    pub predicted_hit: Option<f32>,
+    /// Its failure cause.
+    pub failure: Option<String>,
+    /// Planning time, ms.
+    pub plan_ms: f64,
+    /// Model time, ms.
+    pub model_ms: f64,
+    /// Whole-trial time, ms.
+    pub trial_ms: f64,
+}
+
+impl TrialStats {
+    /// The stats of a full record.
+    pub fn of(r: &TrialRecord) -> TrialStats {
+        TrialStats {
+            trial: r.trial,
+            held: r.score.held,
+            task_success: r.score.task_success,
+            affordance_hit: r.score.affordance_hit,
+            predicted_hit: r.score.predicted_hit,
+            failure: r.score.failure.map(|f| f.name().to_string()),
+            plan_ms: r.timings.plan_ms,
+            model_ms: r.timings.model_ms,
+            trial_ms: r.timings.total_ms,
+        }
+    }
+}
+
 impl CellSummary {
-    /// Summarises `records`, counting an affordance hit at `threshold`.
-    pub fn of(records: &[TrialRecord], threshold: f32) -> CellSummary {
-        let n = records.len();
-        let held = records.iter().filter(|r| r.score.held).count();
-        let task = records.iter().filter(|r| r.score.task_success).count();
-        let hits = records
+    /// Summarises `trials`, counting an affordance hit at `threshold`.
+    pub fn of(trials: &[TrialStats], threshold: f32) -> CellSummary {
+        let n = trials.len();
+        let held = trials.iter().filter(|r| r.held).count();
+        let task = trials.iter().filter(|r| r.task_success).count();
+        let hits = trials
             .iter()
-            .filter(|r| r.score.affordance_hit.is_some_and(|h| h >= threshold))
+            .filter(|r| r.affordance_hit.is_some_and(|h| h >= threshold))
             .count();
         let mean = |v: Vec<f64>| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
         let mean_ms =
-            |f: fn(&TrialRecord) -> f64| mean(records.iter().map(f).collect()).unwrap_or(0.0);
+            |f: fn(&TrialStats) -> f64| mean(trials.iter().map(f).collect()).unwrap_or(0.0);
         let mut failures = BTreeMap::new();
-        for r in records {
-            if let Some(f) = r.score.failure {
-                *failures.entry(f.name().to_string()).or_insert(0) += 1;
+        for r in trials {
+            if let Some(f) = &r.failure {
+                *failures.entry(f.clone()).or_insert(0) += 1;
             }
         }
         let (success_lo, success_hi) = wilson_interval(held, n, Z95);
@@ -98,20 +138,20 @@ impl CellSummary {
             task_success_hi,
             affordance_hit_rate: rate(hits, n),
             mean_affordance_hit: mean(
-                records
+                trials
                     .iter()
-                    .filter_map(|r| r.score.affordance_hit.map(f64::from))
+                    .filter_map(|r| r.affordance_hit.map(f64::from))
                     .collect(),
             ),
             mean_predicted_hit: mean(
-                records
+                trials
                     .iter()
-                    .filter_map(|r| r.score.predicted_hit.map(f64::from))
+                    .filter_map(|r| r.predicted_hit.map(f64::from))
                     .collect(),
             ),
-            mean_plan_ms: mean_ms(|r| r.timings.plan_ms),
-            mean_model_ms: mean_ms(|r| r.timings.model_ms),
-            mean_trial_ms: mean_ms(|r| r.timings.total_ms),
+            mean_plan_ms: mean_ms(|r| r.plan_ms),
+            mean_model_ms: mean_ms(|r| r.model_ms),
+            mean_trial_ms: mean_ms(|r| r.trial_ms),
             failures,
         }
     }
@@ -299,19 +339,19 @@ pub fn run_cells(plan: &RunPlan, progress: &ProgressBar) -> Vec<CellResult> {
         })
         .collect();
     let threshold = plan.assets.scenario.task_threshold;
+    let mut per_cell: Vec<Vec<TrialRecord>> = plan.cells.iter().map(|_| Vec::new()).collect();
+    for (c, r) in records {
+        per_cell[c].push(r);
+    }
     plan.cells
         .iter()
-        .enumerate()
-        .map(|(c, cell)| {
-            let trials: Vec<TrialRecord> = records
-                .iter()
-                .filter(|(rc, _)| *rc == c)
-                .map(|(_, r)| r.clone())
-                .collect();
+        .zip(per_cell)
+        .map(|(cell, trials)| {
+            let stats: Vec<TrialStats> = trials.iter().map(TrialStats::of).collect();
             CellResult {
                 key: cell.key.clone(),
                 model_metadata: cell.model.metadata(),
-                summary: CellSummary::of(&trials, threshold),
+                summary: CellSummary::of(&stats, threshold),
                 trials,
             }
         })
