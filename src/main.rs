@@ -29,9 +29,16 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run the main job on embedded defaults (a shipped gripper grasping a shipped object).
+    /// Run the main job on embedded defaults: the shipped mug-handle scenario, comparing the
+    /// affordance and antipodal policies with the oracle and geometric models.
     Demo {
-        /// Print the outcome as JSON.
+        /// Trials per (policy, model) cell.
+        #[arg(long, default_value_t = run::demo::DEMO_TRIALS)]
+        trials: usize,
+        /// Output folder.
+        #[arg(long, default_value = "graspbed-demo")]
+        out: PathBuf,
+        /// Print the comparison as JSON.
         #[arg(long)]
         json: bool,
     },
@@ -420,30 +427,37 @@ fn print_outcome(out: &mut String, outcome: &TrialOutcome, json: bool) -> Result
 fn run(cli: Cli, text: &mut String) -> Result<()> {
     let out = text;
     match cli.command {
-        Command::Demo { json } => {
-            let demo =
-                run::demo::run_demo().context("the demo could not load its shipped assets")?;
+        Command::Demo {
+            json,
+            trials,
+            out: dir,
+        } => {
+            let demo = run::demo::run_demo(
+                trials,
+                &dir,
+                std::io::IsTerminal::is_terminal(&std::io::stderr()),
+            )
+            .context("the demo failed")?;
             if json {
                 outln!(out, "{}", serde_json::to_string_pretty(&demo)?);
                 return Ok(());
             }
-            let t = demo.grasp.tcp.translation;
             outln!(
                 out,
-                "graspbed demo: {} grasps {} from the side at TCP [{:.3}, {:.3}, {:.3}], then 5 tugs and a shake",
-                run::demo::DEMO_GRIPPER,
-                run::demo::DEMO_OBJECT,
-                t.x,
-                t.y,
-                t.z
+                "graspbed demo: {} ({} trials per cell): policies {} x models {}",
+                demo.scenario.display(),
+                trials,
+                run::demo::DEMO_POLICIES.join(", "),
+                run::demo::DEMO_MODELS.join(", ")
             );
-            print_outcome(out, &demo.outcome, false)?;
-            for (label, fraction) in &demo.regions {
-                outln!(
-                    out,
-                    "  {:>5.1} % of the contacts lie in the `{label}` region",
-                    100.0 * fraction
-                );
+            outln!(out, "{}", demo.comparison.table());
+            outln!(
+                out,
+                "report: {}/compare.md (CSV, JSON and charts beside it)",
+                demo.out.display()
+            );
+            for p in &demo.pictures {
+                outln!(out, "picture: {}/{p}", demo.out.display());
             }
             Ok(())
         }

@@ -14,8 +14,8 @@ use serde::{Deserialize, Serialize};
 use super::chart::{Bar, BarGroup, write_bar_chart};
 use super::dataset::Shard;
 use super::runner::{
-    Cell, CellKey, CellSummary, ModelPool, RunPlan, TrialStats, load_scenarios, run_cells,
-    trial_progress,
+    Cell, CellKey, CellResult, CellSummary, ModelPool, RunPlan, TrialStats, load_scenarios,
+    run_cells, trial_progress,
 };
 use crate::io::write_atomic;
 
@@ -137,15 +137,7 @@ pub fn run_comparison(options: &CompareOptions) -> Result<ComparisonPart, Compar
             &progress,
         );
         base += cells.len() * options.trials;
-        for r in results {
-            out.push(CellTrials {
-                key: r.key,
-                model_name: r.model_metadata.name,
-                model_version: r.model_metadata.version,
-                task_threshold: assets.scenario.task_threshold,
-                trials: r.trials.iter().map(TrialStats::of).collect(),
-            });
-        }
+        out.extend(cell_trials(&results, assets.scenario.task_threshold));
     }
     progress.finish_and_clear();
     Ok(ComparisonPart {
@@ -153,6 +145,20 @@ pub fn run_comparison(options: &CompareOptions) -> Result<ComparisonPart, Compar
         shard: options.shard.map_or([0, 1], |s| [s.index, s.count]),
         cells: out,
     })
+}
+
+/// What a comparison keeps of a scenario's cell results.
+pub fn cell_trials(results: &[CellResult], task_threshold: f32) -> Vec<CellTrials> {
+    results
+        .iter()
+        .map(|r| CellTrials {
+            key: r.key.clone(),
+            model_name: r.model_metadata.name.clone(),
+            model_version: r.model_metadata.version.clone(),
+            task_threshold,
+            trials: r.trials.iter().map(TrialStats::of).collect(),
+        })
+        .collect()
 }
 
 impl ComparisonPart {

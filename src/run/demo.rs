@@ -1,83 +1,77 @@
-//! `graspbed demo`: the main job on embedded defaults. For now one physical grasp trial of a
-//! shipped gripper on a shipped object, printed with its outcome.
+//! `graspbed demo`: the main job on embedded defaults. The shipped mug-handle scenario runs
+//! the whole loop — camera, model, policy, physics, scoring — comparing the `affordance` and
+//! `antipodal` policies with the `oracle` and `geometric` models, and writes the comparison
+//! and the pictures of each cell's best and worst trials.
 
-use rapier3d::math::{Pose, Vector};
+use std::path::{Path, PathBuf};
 
-use super::{shipped_root, trial_on_table};
-use crate::asset::pose::rotation_from_rpy;
-use crate::asset::{AssetError, ObjectAsset};
-use crate::grasp::{Disturbances, Grasp, TrialConfig, TrialOutcome};
+use indicatif::ProgressBar;
 
-/// The demo's gripper, object and grasp (paths relative to the graspbed checkout).
-pub const DEMO_GRIPPER: &str = "robots/franka_like";
-/// The demo's object.
-pub const DEMO_OBJECT: &str = "objects/bottle_000";
+use super::compare::{Comparison, ComparisonPart, cell_trials};
+use super::episode::ScenarioAssets;
+use super::runner::{Cell, ModelPool, RunPlan, run_cells, trial_progress};
+use super::scenario::Scenario;
+use super::shipped_root;
 
-/// Runs the demo trial: a side grasp wrapping the bottle's body 7 cm above the table
-/// (approach along +x, closing along y), with the standard disturbances (5 tugs and a shake).
-pub fn run_demo() -> Result<DemoResult, AssetError> {
-    let root = shipped_root();
-    let grasp = Grasp {
-        tcp: Pose::from_parts(
-            Vector::new(0.0, 0.0, 0.07),
-            rotation_from_rpy([0.0, std::f32::consts::FRAC_PI_2, 0.0]),
-        ),
-        width: None,
-    };
-    let config = TrialConfig {
-        disturbances: Disturbances::standard(),
-        ..TrialConfig::default()
-    };
-    let object = ObjectAsset::load(&root.join(DEMO_OBJECT))?;
-    let outcome = trial_on_table(
-        &root.join(DEMO_GRIPPER),
-        &root.join(DEMO_OBJECT),
-        &grasp,
-        &config,
-        0,
-    )?;
-    let regions = contact_regions(&object, &outcome);
-    Ok(DemoResult {
-        grasp,
-        outcome,
-        regions,
-    })
-}
+/// The demo's scenario, relative to the graspbed checkout.
+pub const DEMO_SCENARIO: &str = "scenarios/mug_handle.toml";
+/// The policies it compares.
+pub const DEMO_POLICIES: [&str; 2] = ["affordance", "antipodal"];
+/// The models it compares.
+pub const DEMO_MODELS: [&str; 2] = ["oracle", "geometric"];
+/// Trials per cell by default: enough to separate the cells, quick on two cores.
+pub const DEMO_TRIALS: usize = 40;
 
-/// What the demo found.
+/// What the demo found and wrote.
 #[derive(Debug, serde::Serialize)]
 pub struct DemoResult {
-    /// The executed grasp.
-    pub grasp: Grasp,
-    /// Its physical outcome.
-    pub outcome: TrialOutcome,
-    /// Per label of the object's class: the fraction of finger contacts in its region
-    /// (ground-truth score >= 0.5 at the nearest mesh vertex).
-    pub regions: Vec<(String, f32)>,
+    /// The scenario file.
+    pub scenario: PathBuf,
+    /// The comparison.
+    pub comparison: Comparison,
+    /// The folder written.
+    pub out: PathBuf,
+    /// The pictures, relative to `out`.
+    pub pictures: Vec<String>,
 }
 
-/// The fraction of finger contacts that land in each labelled region of the object.
-pub fn contact_regions(object: &ObjectAsset, outcome: &TrialOutcome) -> Vec<(String, f32)> {
-    let Some(labels) = &object.labels else {
-        return Vec::new();
-    };
-    if outcome.contacts.is_empty() {
-        return Vec::new();
+/// Runs the demo with `trials` per cell and writes its outputs into `out`.
+pub fn run_demo(trials: usize, out: &Path, progress: bool) -> anyhow::Result<DemoResult> {
+    let file = shipped_root().join(DEMO_SCENARIO);
+    let assets = ScenarioAssets::load(Scenario::load(&file)?)?;
+    let mut models = ModelPool::default();
+    let mut cells = Vec::new();
+    for p in DEMO_POLICIES {
+        for m in DEMO_MODELS {
+            cells.push(Cell::new(&assets.scenario, p, m, &mut models)?);
+        }
     }
-    let nearest: Vec<usize> = outcome
-        .contacts
-        .iter()
-        .map(|c| object.nearest_vertex(Vector::from(c.point)))
-        .collect();
-    labels
-        .present
-        .iter()
-        .map(|a| {
-            let hits = nearest
-                .iter()
-                .filter(|&&v| labels.vertex_score(v, *a) >= 0.5)
-                .count();
-            (a.name().to_string(), hits as f32 / nearest.len() as f32)
-        })
-        .collect()
+    let bar = if progress {
+        trial_progress(cells.len() * trials, "demo")
+    } else {
+        ProgressBar::hidden()
+    };
+    let results = run_cells(
+        &RunPlan {
+            assets: &assets,
+            cells: &cells,
+            trials,
+            owns: &|_| true,
+        },
+        &bar,
+    );
+    bar.finish_and_clear();
+    let comparison = Comparison::of(&ComparisonPart {
+        trials,
+        shard: [0, 1],
+        cells: cell_trials(&results, assets.scenario.task_threshold),
+    });
+    comparison.write_dir(out)?;
+    let pictures = super::pictures::write_pictures(&assets, &cells, &results, out)?;
+    Ok(DemoResult {
+        scenario: file,
+        comparison,
+        out: out.to_path_buf(),
+        pictures,
+    })
 }
