@@ -17,7 +17,20 @@ pub use baseline::{Centroid, RandomGrasp};
 use super::Grasp;
 use super::geometry::GripperGeometry;
 
-/// What a policy sees, all in the world frame.
+/// What a policy sees, all in the world frame. There is no field for ground truth, so no
+/// policy can be handed the labels:
+///
+/// ```compile_fail
+/// let labels = [[0.0f32; 18]; 1];
+/// let seen = graspbed::grasp::Observation {
+///     points: &[[0.0; 3]],
+///     normals: &[[0.0, 0.0, 1.0]],
+///     scores: None,
+///     obstacles: &[],
+///     table_z: 0.0,
+///     labels: &labels,
+/// };
+/// ```
 #[derive(Clone, Copy, Debug)]
 pub struct Observation<'a> {
     /// The target object's observed points.

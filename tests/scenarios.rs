@@ -1,0 +1,404 @@
+//! The closed loop on the shipped scenario files: every scenario meets its [expect] block;
+//! the oracle-guided affordance policy beats plain antipodal grasping on the mug handle by a
+//! margin the Wilson intervals support; whole runs are bit-identical for any thread count; a
+//! model that crashes mid-run leaves a complete report; the CLI writes its report folder,
+//! JUnit XML and exit status.
+
+mod common;
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use common::repo;
+use graspbed::run::compare::{CompareOptions, Comparison, clearly_better, run_comparison};
+use graspbed::run::runner::{RunOptions, run_scenarios};
+use graspbed::run::scenario::scenario_files;
+
+fn graspbed(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_graspbed"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("graspbed runs")
+}
+
+/// The report without its timings, the only fields that differ between runs.
+fn without_timings(v: &mut serde_json::Value) {
+    match v {
+        serde_json::Value::Object(m) => {
+            m.retain(|k, _| k != "timings" && !k.ends_with("_ms"));
+            m.values_mut().for_each(without_timings);
+        }
+        serde_json::Value::Array(a) => a.iter_mut().for_each(without_timings),
+        _ => {}
+    }
+}
+
+#[test]
+fn every_shipped_scenario_meets_its_expectations() {
+    let files = scenario_files(&[repo("scenarios")]).unwrap();
+    assert!(files.len() >= 12, "{} scenario files", files.len());
+    let (_, _, report) = run_scenarios(&files, &RunOptions::default()).unwrap();
+    let failed: Vec<String> = report
+        .scenarios
+        .iter()
+        .filter(|s| !s.passed())
+        .map(|s| format!("{}: {}", s.name, s.unmet.join("; ")))
+        .collect();
+    assert!(failed.is_empty(), "{failed:#?}\n{}", report.table());
+    // The shipped set covers every gripper and the hard cases the scenarios promise.
+    let grippers: std::collections::BTreeSet<&str> = report
+        .scenarios
+        .iter()
+        .map(|s| s.gripper.rsplit('/').next().unwrap_or(""))
+        .collect();
+    assert_eq!(grippers.len(), 3, "{grippers:?}");
+}
+
+#[test]
+fn oracle_affordance_beats_antipodal_on_the_mug_handle() {
+    let part = run_comparison(&CompareOptions {
+        scenarios: vec![repo("scenarios/mug_handle.toml")],
+        policies: vec!["affordance".into(), "antipodal".into()],
+        models: vec!["oracle".into()],
+        trials: 40,
+        shard: None,
+        progress: false,
+    })
+    .unwrap();
+    let c = Comparison::of(&part);
+    let row = |p: &str| {
+        &c.rows
+            .iter()
+            .find(|r| r.key.policy == p)
+            .expect("a row per policy")
+            .summary
+    };
+    assert!(
+        clearly_better(row("affordance"), row("antipodal")),
+        "{}",
+        c.table()
+    );
+    assert!(row("affordance").affordance_hit_rate > 0.8, "{}", c.table());
+}
+
+#[test]
+fn runs_are_bit_identical_for_any_thread_count() {
+    let files = vec![repo("scenarios/clutter_5.toml")];
+    let options = RunOptions {
+        trials: Some(4),
+        ..RunOptions::default()
+    };
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let (_, _, report) = pool.install(|| run_scenarios(&files, &options).unwrap());
+        let mut v = serde_json::to_value(&report).unwrap();
+        without_timings(&mut v);
+        v
+    };
+    let one = run(1);
+    assert_eq!(one, run(2));
+    assert_eq!(one, run(1), "and from one run to the next");
+}
+
+#[test]
+fn a_model_that_crashes_mid_run_leaves_a_complete_report() {
+    let out = std::env::temp_dir().join(format!("graspbed-crash-{}", std::process::id()));
+    let model = format!(
+        "external:python3 {} --crash-after 2",
+        repo("examples/reference_server.py").display()
+    );
+    let o = graspbed(&[
+        "run",
+        "scenarios/bottle_wrap.toml",
+        "--trials",
+        "6",
+        "--model",
+        &model,
+        "--policy",
+        "antipodal",
+        "--out",
+        out.to_str().unwrap(),
+        "--no-pictures",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let trials = report["scenarios"][0]["cells"][0]["trials"]
+        .as_array()
+        .unwrap();
+    assert_eq!(trials.len(), 6, "every trial is in the report");
+    let errors: Vec<&serde_json::Value> = trials
+        .iter()
+        .filter(|t| t["score"]["failure"] == "ModelError")
+        .collect();
+    assert!(!errors.is_empty(), "the crash is recorded");
+    assert!(
+        errors.iter().all(|t| t["error"]
+            .as_str()
+            .is_some_and(|e| e.contains("server") || e.contains("request"))),
+        "with its cause: {errors:?}"
+    );
+    assert!(
+        trials.iter().any(|t| t["executed"].is_object()),
+        "the restarted server answers the other trials"
+    );
+    std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+fn run_writes_its_report_folder_and_junit_and_fails_on_unmet_expectations() {
+    let dir = std::env::temp_dir().join(format!("graspbed-run-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let junit = dir.join("junit.xml");
+    let o = graspbed(&[
+        "run",
+        "scenarios/impossible_sit_on_mug.toml",
+        "--out",
+        dir.join("report").to_str().unwrap(),
+        "--junit",
+        junit.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("impossible_sit_on_mug") && stdout.contains("PASS"),
+        "{stdout}"
+    );
+    for f in ["report/report.json", "report/summary.md"] {
+        assert!(dir.join(f).is_file(), "{f}");
+    }
+    let xml = std::fs::read_to_string(&junit).unwrap();
+    assert!(
+        xml.contains("<testcase") && xml.contains("failures=\"0\""),
+        "{xml}"
+    );
+
+    // The same task expected to succeed fails, with a non-zero exit and a JUnit failure.
+    let text = std::fs::read_to_string(repo("scenarios/impossible_sit_on_mug.toml"))
+        .unwrap()
+        .replace("max_task_success_rate = 0.0", "min_task_success_rate = 0.5");
+    let scenario = dir.join("expects_the_impossible.toml");
+    std::fs::write(&scenario, text).unwrap();
+    let o = graspbed(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "--out",
+        dir.join("report2").to_str().unwrap(),
+        "--junit",
+        junit.to_str().unwrap(),
+        "--no-pictures",
+    ]);
+    assert!(!o.status.success());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("failed their expectations"), "{stderr}");
+    let xml = std::fs::read_to_string(&junit).unwrap();
+    assert!(
+        xml.contains("<failure") && xml.contains("task-success rate"),
+        "{xml}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_typo_in_a_scenario_names_the_file_line_and_field() {
+    let dir = std::env::temp_dir().join(format!("graspbed-typo-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(repo("scenarios/mug_handle.toml")).unwrap();
+    let line = text
+        .lines()
+        .position(|l| l.starts_with("elevation_deg"))
+        .unwrap()
+        + 1;
+    let bad = dir.join("typo.toml");
+    std::fs::write(&bad, text.replacen("elevation_deg", "elevaton_deg", 1)).unwrap();
+    let o = graspbed(&["run", bad.to_str().unwrap(), "--no-pictures"]);
+    assert!(!o.status.success());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        stderr.contains("typo.toml")
+            && stderr.contains(&format!("line {line}"))
+            && stderr.contains("elevaton_deg"),
+        "{stderr}"
+    );
+    // A model that cannot start is reported at the scenario's line for it.
+    let bad_model = dir.join("bad_model.toml");
+    std::fs::write(
+        &bad_model,
+        text.replace("model = \"oracle\"", "model = \"onnx-typo:x\""),
+    )
+    .unwrap();
+    let o = graspbed(&["run", bad_model.to_str().unwrap(), "--no-pictures"]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && stderr.contains("bad_model.toml:8: field `model`"),
+        "{stderr}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_sharded_comparison_merges_into_the_unsharded_one() {
+    let dir = std::env::temp_dir().join(format!("graspbed-shards-{}", std::process::id()));
+    let base = [
+        "compare",
+        "scenarios/impossible_sit_on_mug.toml",
+        "scenarios/bottle_wrap.toml",
+        "--policies",
+        "affordance,centroid",
+        "--trials",
+        "3",
+    ];
+    let run = |extra: &[&str]| {
+        let mut args: Vec<&str> = base.to_vec();
+        args.extend_from_slice(extra);
+        let o = graspbed(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    let whole = dir.join("whole");
+    let shards = dir.join("shards");
+    run(&["--out", whole.to_str().unwrap()]);
+    for i in 0..3 {
+        run(&[
+            "--out",
+            shards.to_str().unwrap(),
+            "--shard",
+            &format!("{i}/3"),
+        ]);
+    }
+    let merged = dir.join("merged");
+    let o = graspbed(&[
+        "compare-merge",
+        shards.to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let read = |d: &PathBuf| {
+        let mut v: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(d.join("compare.json")).unwrap()).unwrap();
+        without_timings(&mut v);
+        v
+    };
+    assert_eq!(read(&whole), read(&merged));
+    let csv = std::fs::read_to_string(whole.join("compare.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    for col in [
+        "scenario",
+        "policy",
+        "model",
+        "trials",
+        "success_rate",
+        "success_lo",
+        "success_hi",
+        "task_success_rate",
+        "task_success_lo",
+        "task_success_hi",
+        "affordance_hit_rate",
+        "mean_plan_ms",
+        "mean_trial_ms",
+    ] {
+        assert!(header.split(',').any(|h| h == col), "{col} in {header}");
+    }
+    // 2 scenarios x 2 policies, plus 2 overall rows.
+    assert_eq!(csv.lines().count(), 1 + 4 + 2, "{csv}");
+    // A missing shard is an error, not a smaller table.
+    std::fs::remove_file(shards.join("shard-1-of-3.json")).unwrap();
+    let o = graspbed(&["compare-merge", shards.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("shard 1 of 3 is missing"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A 4 cm box's visible faces (top and four sides) as a cloud with outward normals, standing
+/// on the table: plain geometry, no labels anywhere.
+fn box_cloud() -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
+    let (mut points, mut normals) = (Vec::new(), Vec::new());
+    let h = 0.02f32;
+    for i in 0..12 {
+        for j in 0..12 {
+            let (u, v) = (
+                -h + 2.0 * h * i as f32 / 11.0,
+                -h + 2.0 * h * j as f32 / 11.0,
+            );
+            let z = h + v;
+            for (p, n) in [
+                ([u, v, 2.0 * h], [0.0, 0.0, 1.0]),
+                ([h, u, z], [1.0, 0.0, 0.0]),
+                ([-h, u, z], [-1.0, 0.0, 0.0]),
+                ([u, h, z], [0.0, 1.0, 0.0]),
+                ([u, -h, z], [0.0, -1.0, 0.0]),
+            ] {
+                points.push(p);
+                normals.push(n);
+            }
+        }
+    }
+    (points, normals)
+}
+
+#[test]
+fn policies_plan_on_a_cloud_without_labels() {
+    use graspbed::grasp::policy::{POLICY_NAMES, policy_by_name};
+    use graspbed::grasp::{GripperGeometry, Observation, PolicyError};
+    use rand::SeedableRng;
+
+    let gripper = GripperGeometry::of(&common::gripper("franka_like"), 0.1);
+    let (points, normals) = box_cloud();
+    let ones = vec![1.0f32; points.len()];
+    for name in POLICY_NAMES {
+        let policy = policy_by_name(name).unwrap();
+        let observation = Observation {
+            points: &points,
+            normals: &normals,
+            scores: policy.uses_scores().then_some(ones.as_slice()),
+            obstacles: &[],
+            table_z: 0.0,
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let grasps = policy.propose(&observation, &gripper, &mut rng).unwrap();
+        assert!(!grasps.is_empty(), "{name} plans on a bare box");
+        for g in &grasps {
+            let w = g.grasp.width.unwrap();
+            assert!(
+                w > 0.0 && w <= gripper.max_opening + 1e-6,
+                "{name}: width {w}"
+            );
+        }
+        if name == "antipodal" || name == "affordance" {
+            // Antipodal contacts on a box sit on opposite faces, 4 cm apart.
+            let [a, b] = grasps[0].contacts.unwrap();
+            let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+            assert!((d - 0.04).abs() < 0.003, "{name}: contacts {d} m apart");
+        }
+    }
+    // Without scores the affordance policy says what it lacks.
+    let policy = policy_by_name("affordance").unwrap();
+    let observation = Observation {
+        points: &points,
+        normals: &normals,
+        scores: None,
+        obstacles: &[],
+        table_z: 0.0,
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    assert_eq!(
+        policy.propose(&observation, &gripper, &mut rng),
+        Err(PolicyError::NeedsScores("affordance"))
+    );
+    // Scores that put nothing in the region leave nothing to grasp.
+    let zeros = vec![0.0f32; points.len()];
+    let observation = Observation {
+        scores: Some(&zeros),
+        ..observation
+    };
+    assert!(
+        policy
+            .propose(&observation, &gripper, &mut rng)
+            .unwrap()
+            .is_empty()
+    );
+}
