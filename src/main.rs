@@ -303,6 +303,22 @@ enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Closed-loop trials of a scenario (render, model, policy, physics, scoring): the
+    /// testbed's overhead per trial without the model's time, on 1 and N threads.
+    Loop {
+        /// The scenario.
+        #[arg(long, default_value = "scenarios/mug_handle.toml")]
+        scenario: PathBuf,
+        /// Trials per thread count.
+        #[arg(long, default_value_t = 40)]
+        trials: usize,
+        /// Threads of the parallel run.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        /// Print as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// One full trial (3.75 s at 240 Hz) of a gripper on a 0.1 kg cylinder, on 1 and N threads.
     Trial {
         /// Gripper folder.
@@ -803,6 +819,40 @@ fn run(cli: Cli, text: &mut String) -> Result<()> {
                         r.build_ms
                     );
                 }
+            }
+            Ok(())
+        }
+        Command::Bench {
+            command:
+                BenchCommand::Loop {
+                    scenario,
+                    trials,
+                    threads,
+                    json,
+                },
+        } => {
+            if trials == 0 || threads == 0 {
+                bail!("--trials and --threads must be at least 1");
+            }
+            let b = run::bench::bench_loop(&scenario, trials, threads)?;
+            if json {
+                outln!(out, "{}", serde_json::to_string_pretty(&b)?);
+            } else {
+                outln!(
+                    out,
+                    "loop benchmark: {} ({} trials, {} views)\n  overhead per trial on 1 thread: {:.1} ms median (render {:.1}, plan {:.1}, physics {:.1})\n  {:.1} trials/s on 1 thread, {:.1} on {} ({:.2}x)",
+                    b.scenario,
+                    b.trials,
+                    b.views,
+                    b.median_overhead_ms_1_thread,
+                    b.median_render_ms,
+                    b.median_plan_ms,
+                    b.median_physics_ms,
+                    b.trials_per_s_1_thread,
+                    b.trials_per_s_n_threads,
+                    b.threads,
+                    b.speedup
+                );
             }
             Ok(())
         }

@@ -157,3 +157,96 @@ pub fn bench_render(
     );
     Ok(vec![a, b])
 }
+
+/// Figures of the closed-loop benchmark.
+#[derive(Debug, Serialize)]
+pub struct LoopBench {
+    /// The scenario timed.
+    pub scenario: String,
+    /// Trials per measurement.
+    pub trials: usize,
+    /// Views per trial and their size.
+    pub views: String,
+    /// Median testbed overhead of one trial on one thread (scene, render, policy, physics,
+    /// scoring; the model's time taken out), ms.
+    pub median_overhead_ms_1_thread: f64,
+    /// Median render time of one trial (all views, noise, clouds), ms.
+    pub median_render_ms: f64,
+    /// Median planning time, ms.
+    pub median_plan_ms: f64,
+    /// Median physics time, ms.
+    pub median_physics_ms: f64,
+    /// Trials per second on one thread.
+    pub trials_per_s_1_thread: f64,
+    /// Trials per second on `threads` threads.
+    pub trials_per_s_n_threads: f64,
+    /// The thread count of the parallel run.
+    pub threads: usize,
+    /// `trials_per_s_n_threads / trials_per_s_1_thread`.
+    pub speedup: f64,
+}
+
+/// Times `trials` trials of `scenario` (its own policy and model) on one thread, then on
+/// `threads` threads.
+pub fn bench_loop(
+    scenario: &std::path::Path,
+    trials: usize,
+    threads: usize,
+) -> anyhow::Result<LoopBench> {
+    use super::episode::{ScenarioAssets, run_episode};
+    use super::runner::{Cell, ModelPool};
+    let assets = ScenarioAssets::load(super::scenario::Scenario::load(scenario)?)?;
+    let s = &assets.scenario;
+    let cell = Cell::new(
+        s,
+        &s.policy.value,
+        &s.model.value,
+        &mut ModelPool::default(),
+    )?;
+    let pool = |n: usize| rayon::ThreadPoolBuilder::new().num_threads(n).build();
+    // Warm up: the mesh BVHs and the parry surface meshes are built on first use.
+    run_episode(&assets, cell.policy.as_ref(), &cell.model, 0, false);
+    let one = pool(1)?;
+    let start = Instant::now();
+    let records: Vec<_> = one.install(|| {
+        (0..trials)
+            .map(|t| run_episode(&assets, cell.policy.as_ref(), &cell.model, t, false).0)
+            .collect()
+    });
+    let serial = start.elapsed().as_secs_f64();
+    let median = |f: &dyn Fn(&super::episode::TrialRecord) -> f64| {
+        let mut v: Vec<f64> = records.iter().map(f).collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let parallel = pool(threads)?;
+    let start = Instant::now();
+    parallel.install(|| {
+        (0..trials * threads).into_par_iter().for_each(|t| {
+            std::hint::black_box(run_episode(
+                &assets,
+                cell.policy.as_ref(),
+                &cell.model,
+                t % trials,
+                false,
+            ));
+        })
+    });
+    let par = start.elapsed().as_secs_f64();
+    let tps1 = trials as f64 / serial;
+    let tpsn = (trials * threads) as f64 / par;
+    let first = &s.cameras[0];
+    Ok(LoopBench {
+        scenario: s.name.clone(),
+        trials,
+        views: format!("{} x {}x{}", s.cameras.len(), first.width, first.height),
+        median_overhead_ms_1_thread: median(&|r| r.timings.total_ms - r.timings.model_ms),
+        median_render_ms: median(&|r| r.timings.render_ms),
+        median_plan_ms: median(&|r| r.timings.plan_ms),
+        median_physics_ms: median(&|r| r.timings.physics_ms),
+        trials_per_s_1_thread: tps1,
+        trials_per_s_n_threads: tpsn,
+        threads,
+        speedup: tpsn / tps1,
+    })
+}
