@@ -132,9 +132,11 @@ impl GripperInstance {
             for (local, shape) in &body.colliders {
                 handles.push(
                     physics.insert_collider(
+                        // The body carries the link's mass; zero mass properties given
+                        // outright spare rapier integrating each hull's volume per trial.
                         ColliderBuilder::new(shape.clone())
                             .position(*local)
-                            .density(0.0)
+                            .mass_properties(parry3d::mass_properties::MassProperties::default())
                             .friction(asset.friction)
                             .collision_groups(groups::gripper()),
                         Some(handle),
