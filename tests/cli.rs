@@ -103,7 +103,14 @@ fn check_describes_grippers_and_meshes() {
 #[test]
 fn the_demo_runs_the_loop_and_writes_its_comparison() {
     let dir = std::env::temp_dir().join(format!("graspbed-demo-{}", std::process::id()));
-    let out = graspbed(&["demo", "--trials", "6", "--out", dir.to_str().unwrap(), "--json"]);
+    let out = graspbed(&[
+        "demo",
+        "--trials",
+        "6",
+        "--out",
+        dir.to_str().unwrap(),
+        "--json",
+    ]);
     assert!(
         out.status.success(),
         "{}",
@@ -111,13 +118,20 @@ fn the_demo_runs_the_loop_and_writes_its_comparison() {
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let rows = v["comparison"]["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 4, "affordance and antipodal x oracle and geometric");
+    assert_eq!(
+        rows.len(),
+        4,
+        "affordance and antipodal x oracle and geometric"
+    );
     let oracle = rows
         .iter()
         .find(|r| r["policy"] == "affordance" && r["model"] == "oracle")
         .unwrap();
     assert_eq!(oracle["trials"], 6);
-    assert!(oracle["affordance_hit_rate"].as_f64().unwrap() >= 0.5, "{oracle}");
+    assert!(
+        oracle["affordance_hit_rate"].as_f64().unwrap() >= 0.5,
+        "{oracle}"
+    );
     for f in ["compare.csv", "compare.json", "compare.md"] {
         assert!(dir.join(f).is_file(), "{f}");
     }

@@ -38,7 +38,9 @@ fn without_timings(v: &mut serde_json::Value) {
 fn every_shipped_scenario_meets_its_expectations() {
     let files = scenario_files(&[repo("scenarios")]).unwrap();
     assert!(files.len() >= 12, "{} scenario files", files.len());
-    let (_, _, report) = run_scenarios(&files, &RunOptions::default()).unwrap();
+    let report = run_scenarios(&files, &RunOptions::default())
+        .unwrap()
+        .report;
     let failed: Vec<String> = report
         .scenarios
         .iter()
@@ -94,7 +96,7 @@ fn runs_are_bit_identical_for_any_thread_count() {
             .num_threads(threads)
             .build()
             .unwrap();
-        let (_, _, report) = pool.install(|| run_scenarios(&files, &options).unwrap());
+        let report = pool.install(|| run_scenarios(&files, &options).unwrap().report);
         let mut v = serde_json::to_value(&report).unwrap();
         without_timings(&mut v);
         v

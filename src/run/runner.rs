@@ -405,19 +405,23 @@ pub struct RunOptions {
     pub progress: bool,
 }
 
+/// A finished run: the loaded scenarios, their cells (to re-run trials for pictures) and
+/// the report.
+pub struct ScenarioRun {
+    /// The scenarios' assets.
+    pub assets: Vec<Arc<ScenarioAssets>>,
+    /// Per scenario, its cells.
+    pub cells: Vec<Vec<Cell>>,
+    /// The report.
+    pub report: super::report::RunReport,
+}
+
 /// Runs each scenario with its policy and model (or those of `options`) and judges its
 /// expectations. Pictures are not drawn here (see [`capture_trial`]).
 pub fn run_scenarios(
     files: &[std::path::PathBuf],
     options: &RunOptions,
-) -> Result<
-    (
-        Vec<Arc<ScenarioAssets>>,
-        Vec<Vec<Cell>>,
-        super::report::RunReport,
-    ),
-    ScenarioError,
-> {
+) -> Result<ScenarioRun, ScenarioError> {
     let mut scenarios = Vec::new();
     for f in files {
         let mut s = Scenario::load(f)?;
@@ -470,14 +474,14 @@ pub fn run_scenarios(
         reports.push(scenario_report(assets, results, judged, unmet));
         all_cells.push(cells);
     }
-    Ok((
-        scenarios,
-        all_cells,
-        super::report::RunReport {
+    Ok(ScenarioRun {
+        assets: scenarios,
+        cells: all_cells,
+        report: super::report::RunReport {
             graspbed: env!("CARGO_PKG_VERSION").into(),
             scenarios: reports,
         },
-    ))
+    })
 }
 
 /// The report of one scenario's cells.
@@ -544,7 +548,11 @@ pub fn run_and_write(
     dir: &std::path::Path,
     pictures: bool,
 ) -> anyhow::Result<super::report::RunReport> {
-    let (assets, cells, mut report) = run_scenarios(files, options)?;
+    let ScenarioRun {
+        assets,
+        cells,
+        mut report,
+    } = run_scenarios(files, options)?;
     if pictures {
         for ((a, cells), s) in assets.iter().zip(&cells).zip(&mut report.scenarios) {
             s.pictures = super::pictures::write_pictures(a, cells, &s.cells, dir)?;

@@ -65,6 +65,17 @@ impl Antipodal {
     }
 }
 
+/// The cloud as the pair search reads it.
+struct Cloud<'a> {
+    points: &'a [Vector],
+    normals: &'a [Vector],
+    /// Points that may be contacts.
+    eligible: &'a [usize],
+    /// The score threshold and the scores, for `affordance`.
+    scores: Option<(f32, &'a [f32])>,
+    centroid: Vector,
+}
+
 /// A contact pair: anchor `p`, partner `q`, and how good it is.
 #[derive(Clone, Copy, Debug)]
 struct Pair {
@@ -115,7 +126,14 @@ impl GraspPolicy for Antipodal {
             .filter(|&i| scores.is_none_or(|(t, s)| s[i] >= t))
             .collect();
         let centroid = points.iter().copied().sum::<Vector>() / points.len().max(1) as f32;
-        let pairs = self.pairs(&points, &normals, &eligible, scores, centroid, gripper, rng);
+        let cloud = Cloud {
+            points: &points,
+            normals: &normals,
+            eligible: &eligible,
+            scores,
+            centroid,
+        };
+        let pairs = self.pairs(&cloud, gripper, rng);
 
         // The hand must not sweep through any observed point, of this object or another.
         let obstacles: Vec<[f32; 3]> = observation
@@ -171,16 +189,14 @@ impl GraspPolicy for Antipodal {
 
 impl Antipodal {
     /// Antipodal pairs among `eligible` points, best first.
-    fn pairs(
-        &self,
-        points: &[Vector],
-        normals: &[Vector],
-        eligible: &[usize],
-        scores: Option<(f32, &[f32])>,
-        centroid: Vector,
-        gripper: &GripperGeometry,
-        rng: &mut ChaCha8Rng,
-    ) -> Vec<Pair> {
+    fn pairs(&self, cloud: &Cloud, gripper: &GripperGeometry, rng: &mut ChaCha8Rng) -> Vec<Pair> {
+        let Cloud {
+            points,
+            normals,
+            eligible,
+            scores,
+            centroid,
+        } = *cloud;
         let o = &self.options;
         let cos_cone = 1.0 / (1.0 + o.friction * o.friction).sqrt();
         let max_span = gripper.max_opening - 2.0 * gripper.margin;
