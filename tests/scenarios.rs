@@ -55,6 +55,33 @@ fn every_shipped_scenario_meets_its_expectations() {
         .map(|s| s.gripper.rsplit('/').next().unwrap_or(""))
         .collect();
     assert_eq!(grippers.len(), 3, "{grippers:?}");
+
+    // The friction ladder reruns each executed grasp at every coefficient; more friction
+    // never holds fewer of them.
+    let ladder = report
+        .scenarios
+        .iter()
+        .find(|s| s.name == "bottle_friction_ladder")
+        .expect("the ladder scenario");
+    let executed: Vec<_> = ladder.cells[0]
+        .trials
+        .iter()
+        .filter_map(|t| t.executed.as_ref())
+        .collect();
+    assert!(!executed.is_empty());
+    let held_at = |k: usize| {
+        executed
+            .iter()
+            .filter(|e| e.friction_ladder[k].held)
+            .count()
+    };
+    assert!(executed.iter().all(|e| e.friction_ladder.len() == 6));
+    assert!(
+        held_at(5) >= held_at(0),
+        "{} at 1.2 vs {} at 0.2",
+        held_at(5),
+        held_at(0)
+    );
 }
 
 #[test]

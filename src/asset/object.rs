@@ -386,6 +386,13 @@ impl ObjectAsset {
         }
     }
 
+    /// The same object with another mass (inertia scaled with it): a full bottle, say.
+    pub fn with_mass(&self, mass: f32) -> ObjectAsset {
+        let mut out = self.clone();
+        out.mass_properties.set_mass(mass, true);
+        out
+    }
+
     /// Mass, kg.
     pub fn mass(&self) -> f32 {
         self.mass_properties.mass()

@@ -64,7 +64,10 @@ impl ScenarioAssets {
         let objects = scenario
             .objects
             .iter()
-            .map(|o| ObjectAsset::load(&o.path).map(Arc::new))
+            .map(|o| {
+                ObjectAsset::load(&o.path)
+                    .map(|a| Arc::new(o.mass.map_or_else(|| a.clone(), |m| a.with_mass(m))))
+            })
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| asset_error("object.path", &e))?;
         let affordance = match scenario

@@ -105,6 +105,7 @@ struct ObjectEntry {
     #[serde(default = "zero")]
     yaw_deg: Spanned<Sampled>,
     pose: Option<PoseSpec>,
+    mass: Option<Spanned<f32>>,
 }
 
 fn zero() -> Spanned<Sampled> {
@@ -278,6 +279,8 @@ pub enum Placement {
 pub struct ScenarioObject {
     /// The object folder (resolved).
     pub path: PathBuf,
+    /// A mass that replaces the object's own, kg.
+    pub mass: Option<f32>,
     /// Its placement.
     pub placement: Placement,
 }
@@ -385,7 +388,16 @@ impl Scenario {
                     yaw_deg: *o.yaw_deg.get_ref(),
                 },
             };
-            objects.push(ScenarioObject { path, placement });
+            if let Some(m) = &o.mass
+                && !(m.get_ref().is_finite() && *m.get_ref() > 0.0)
+            {
+                return Err(v.invalid(m.span(), "object.mass", "a positive mass in kg"));
+            }
+            objects.push(ScenarioObject {
+                path,
+                mass: o.mass.as_ref().map(|m| *m.get_ref()),
+                placement,
+            });
         }
         let target = match targets.as_slice() {
             [] => 0,
