@@ -135,7 +135,9 @@ impl RenderScene {
     /// Renders one view with `noise` (seeded by `seed`), keeping only the pixels around the
     /// hits `select` accepts: what a segmented sensor needs of those targets, at a fraction of
     /// the cost of a noisy full frame. Lateral jitter moves returns by a few pixels, so a
-    /// 3-pixel border (beyond 3.5 sigma of the kinect preset's jitter) is kept too.
+    /// 3-pixel border (beyond 3.5 sigma of the kinect preset's jitter) is kept too. Only the
+    /// pixels whose rays can reach an object (its screen rectangle and that border) are cast;
+    /// `select` must accept object hits only.
     pub fn render_noisy_near(
         &self,
         camera: &Camera,
@@ -143,8 +145,9 @@ impl RenderScene {
         seed: u64,
         select: impl Fn(HitTarget) -> bool,
     ) -> Result<DepthFrame, RenderError> {
-        let frame = self.render(camera)?;
-        let needed = frame.neighbourhood(3, select);
+        const BORDER: usize = 3;
+        let frame = self.render_pixels(camera, self.object_pixels(camera, BORDER + 1))?;
+        let needed = frame.neighbourhood(BORDER, select);
         Ok(noise.apply_where(
             &frame.masked(&needed),
             seed,
@@ -155,6 +158,51 @@ impl RenderScene {
 
     /// Renders one view. Depths outside the camera's clip range are no returns.
     pub fn render(&self, camera: &Camera) -> Result<DepthFrame, RenderError> {
+        self.render_pixels(camera, None)
+    }
+
+    /// The pixels (row-major indices) within `margin` pixels of an object's screen rectangle
+    /// (the projection of its bounding box); `None` (every pixel) when a box reaches behind
+    /// the camera.
+    fn object_pixels(&self, camera: &Camera, margin: usize) -> Option<Vec<usize>> {
+        let k = camera.intrinsics;
+        let (w, h) = (k.width as usize, k.height as usize);
+        let mut inside = vec![false; w * h];
+        for (asset, pose) in &self.objects {
+            let (lo, hi) = asset.mesh.aabb();
+            let (mut u0, mut v0, mut u1, mut v1) = (
+                f32::INFINITY,
+                f32::INFINITY,
+                f32::NEG_INFINITY,
+                f32::NEG_INFINITY,
+            );
+            for c in 0..8 {
+                let corner = Vector::new(
+                    if c & 1 == 0 { lo.x } else { hi.x },
+                    if c & 2 == 0 { lo.y } else { hi.y },
+                    if c & 4 == 0 { lo.z } else { hi.z },
+                );
+                let [u, v] = camera.project(pose.transform_point(corner))?;
+                (u0, v0, u1, v1) = (u0.min(u), v0.min(v), u1.max(u), v1.max(v));
+            }
+            let m = margin as f32;
+            let clamp = |x: f32, n: usize| x.clamp(0.0, n as f32) as usize;
+            let (i0, i1) = (clamp(u0 - m, w), clamp(u1 + m + 1.0, w));
+            let (j0, j1) = (clamp(v0 - m, h), clamp(v1 + m + 1.0, h));
+            for j in j0..j1 {
+                inside[j * w + i0..j * w + i1].fill(true);
+            }
+        }
+        Some((0..w * h).filter(|&i| inside[i]).collect())
+    }
+
+    /// Renders the pixels at `pixels` (row-major indices; all when `None`); the others are no
+    /// returns.
+    fn render_pixels(
+        &self,
+        camera: &Camera,
+        pixels: Option<Vec<usize>>,
+    ) -> Result<DepthFrame, RenderError> {
         let eye = camera.eye();
         for (asset, pose) in &self.objects {
             if asset.collision.contains_point(pose, eye) {
@@ -164,10 +212,16 @@ impl RenderScene {
                 });
             }
         }
-        let (origins, dirs) = camera.rays();
+        let k = camera.intrinsics;
+        let w = k.width as usize;
+        let pixels = pixels.unwrap_or_else(|| (0..k.pixel_count()).collect());
+        let dirs: Vec<Vector> = pixels
+            .iter()
+            .map(|&i| camera.direction((i % w) as f32 + 0.5, (i / w) as f32 + 0.5))
+            .collect();
+        let origins = vec![eye; dirs.len()];
         let mut hits = vec![None; dirs.len()];
         // Rays run to the far plane at the image corners, where the ray is longest.
-        let k = camera.intrinsics;
         let corner = Vector::new(
             k.cx.max(k.width as f32 - k.cx) / k.fx,
             k.cy.max(k.height as f32 - k.cy) / k.fy,
@@ -176,29 +230,26 @@ impl RenderScene {
         let t_max = camera.far * corner.length();
         self.scene
             .cast_many_parallel(&origins, &dirs, t_max, &mut hits);
-        let pixels = hits
-            .iter()
-            .zip(&dirs)
-            .map(|(hit, dir)| {
-                let h = (*hit)?;
-                let point = eye + *dir * h.t;
-                let depth = camera.depth_of(point);
-                if depth < camera.near || depth > camera.far {
-                    return None;
-                }
-                Some(PixelHit {
-                    depth,
-                    point,
-                    normal: h.normal,
-                    target: self.targets[h.instance as usize],
-                    triangle: h.triangle,
-                    barycentric: h.barycentric,
-                })
-            })
-            .collect();
+        let mut out = vec![None; k.pixel_count()];
+        for ((&i, hit), dir) in pixels.iter().zip(&hits).zip(&dirs) {
+            let Some(h) = *hit else { continue };
+            let point = eye + *dir * h.t;
+            let depth = camera.depth_of(point);
+            if depth < camera.near || depth > camera.far {
+                continue;
+            }
+            out[i] = Some(PixelHit {
+                depth,
+                point,
+                normal: h.normal,
+                target: self.targets[h.instance as usize],
+                triangle: h.triangle,
+                barycentric: h.barycentric,
+            });
+        }
         Ok(DepthFrame {
             camera: *camera,
-            pixels,
+            pixels: out,
         })
     }
 }
