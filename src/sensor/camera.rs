@@ -303,6 +303,20 @@ impl Camera {
         self.pose.inverse_transform_point(world).z
     }
 
+    /// Projects a world point to pixel coordinates `(u, v)`, the inverse of
+    /// [`unproject`](Self::unproject) (pixel `(i, j)` has its centre at `(i + 0.5, j + 0.5)`).
+    /// `None` for a point nearer than the near clip distance (behind the camera included) or
+    /// not finite, where a projection would be meaningless or blow up; a point beside the
+    /// field of view projects outside `0..width` x `0..height`.
+    pub fn project(&self, world: Vector) -> Option<[f32; 2]> {
+        let p = self.pose.inverse_transform_point(world);
+        if !(p.is_finite() && p.z >= self.near) {
+            return None;
+        }
+        let k = &self.intrinsics;
+        Some([k.fx * p.x / p.z + k.cx, k.fy * p.y / p.z + k.cy])
+    }
+
     /// Back-projects pixel coordinates `(u, v)` at z-depth `depth` to a world point.
     pub fn unproject(&self, u: f32, v: f32, depth: f32) -> Vector {
         let k = &self.intrinsics;
@@ -330,6 +344,31 @@ mod tests {
         assert!((d - axis).length() < 1e-5);
         let p = cam.unproject(10.5, 7.5, 2.0);
         assert!((cam.depth_of(p) - 2.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn project_inverts_unproject_and_refuses_points_behind_the_camera() {
+        let cam = CameraBuilder::new(64, 48)
+            .focal(50.0, 60.0, 31.0, 25.0)
+            .look_at(Vector::new(1.0, 2.0, 3.0), Vector::ZERO, Vector::Z)
+            .build()
+            .unwrap();
+        let [u, v] = cam.project(cam.unproject(10.5, 40.25, 2.0)).unwrap();
+        assert!(
+            (u - 10.5).abs() < 1e-3 && (v - 40.25).abs() < 1e-3,
+            "{u} {v}"
+        );
+        // Off to the side: projects, outside the image.
+        let [u, _] = cam.project(cam.unproject(-500.0, 20.0, 1.0)).unwrap();
+        assert!(u < 0.0);
+        let axis = cam.pose.rotation * Vector::Z;
+        assert_eq!(cam.project(cam.eye() - axis), None, "behind");
+        assert_eq!(
+            cam.project(cam.eye() + axis * 0.01),
+            None,
+            "nearer than near"
+        );
+        assert_eq!(cam.project(Vector::splat(f32::NAN)), None);
     }
 
     #[test]
