@@ -2,11 +2,13 @@
 //! the demo and the benchmarks.
 
 pub mod bench;
+pub mod chart;
 pub mod check;
 pub mod dataset;
 pub mod demo;
 pub mod eval;
 pub mod metrics;
+pub mod picture;
 pub mod render;
 
 use std::path::{Path, PathBuf};
