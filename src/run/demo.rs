@@ -67,7 +67,7 @@ pub fn run_demo(trials: usize, out: &Path, progress: bool) -> anyhow::Result<Dem
         cells: cell_trials(&results, assets.scenario.task_threshold),
     });
     comparison.write_dir(out)?;
-    let pictures = super::pictures::write_pictures(&assets, &cells, &results, out)?;
+    let pictures = super::report::write_pictures(&assets, &cells, &results, out)?;
     Ok(DemoResult {
         scenario: file,
         comparison,

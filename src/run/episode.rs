@@ -173,7 +173,7 @@ pub struct TrialRecord {
 
 /// A trial's view, kept for pictures.
 pub struct Capture {
-    /// The first camera's frame.
+    /// The first camera's frame, whole and noise-free.
     pub frame: DepthFrame,
     /// Index of the target object.
     pub target: usize,
@@ -548,7 +548,8 @@ fn observe(
             }
         }
         if keep_frame && first_frame.is_none() {
-            first_frame = Some(frame);
+            // The picture shows the whole scene, table included, without noise.
+            first_frame = Some(scene.render(&camera).map_err(|e| e.to_string())?);
         }
     }
     let fused = PointCloud::fuse(&target_clouds);

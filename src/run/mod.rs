@@ -10,7 +10,7 @@ pub mod demo;
 pub mod episode;
 pub mod eval;
 pub mod metrics;
-pub mod pictures;
+pub mod picture;
 pub mod render;
 pub mod report;
 pub mod runner;

@@ -555,7 +555,7 @@ pub fn run_and_write(
     } = run_scenarios(files, options)?;
     if pictures {
         for ((a, cells), s) in assets.iter().zip(&cells).zip(&mut report.scenarios) {
-            s.pictures = super::pictures::write_pictures(a, cells, &s.cells, dir)?;
+            s.pictures = super::report::write_pictures(a, cells, &s.cells, dir)?;
         }
     }
     report.write_dir(dir)?;
