@@ -16,6 +16,12 @@ use graspbed::run;
 use graspbed::run::dataset::{GenOptions, Part, Shard, Split};
 use graspbed::sensor::DepthNoise;
 
+/// Trials allocate and free frame-sized buffers (megabytes) many times a second; glibc's
+/// allocator hands those back to the kernel each time and pays a page fault per page on the
+/// next trial. mimalloc keeps them.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 #[derive(Parser)]
 #[command(
     name = "graspbed",

@@ -135,5 +135,21 @@ fn the_demo_runs_the_loop_and_writes_its_comparison() {
     for f in ["compare.csv", "compare.json", "compare.md"] {
         assert!(dir.join(f).is_file(), "{f}");
     }
+    // The charts and the best and worst trials' pictures are real PNGs.
+    let pictures: Vec<String> = v["pictures"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p.as_str().unwrap().to_string())
+        .collect();
+    assert!(!pictures.is_empty(), "{v}");
+    for f in pictures
+        .iter()
+        .map(String::as_str)
+        .chain(["task_success.png", "success.png"])
+    {
+        let img = image::open(dir.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert!(img.width() >= 320 && img.height() >= 240, "{f}");
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
