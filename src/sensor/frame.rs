@@ -114,15 +114,13 @@ impl DepthFrame {
         out
     }
 
-    /// The frame with every pixel outside `keep` turned into no return.
-    pub fn masked(&self, keep: &[bool]) -> DepthFrame {
-        let mut out = self.clone();
-        for (p, k) in out.pixels.iter_mut().zip(keep) {
+    /// Turns every pixel outside `keep` into no return.
+    pub fn mask(&mut self, keep: &[bool]) {
+        for (p, k) in self.pixels.iter_mut().zip(keep) {
             if !k {
                 *p = None;
             }
         }
-        out
     }
 
     /// How many pixels saw object `index`.

@@ -146,10 +146,11 @@ impl RenderScene {
         select: impl Fn(HitTarget) -> bool,
     ) -> Result<DepthFrame, RenderError> {
         const BORDER: usize = 3;
-        let frame = self.render_pixels(camera, self.object_pixels(camera, BORDER + 1))?;
+        let mut frame = self.render_pixels(camera, self.object_pixels(camera, BORDER + 1))?;
         let needed = frame.neighbourhood(BORDER, select);
+        frame.mask(&needed);
         Ok(noise.apply_where(
-            &frame.masked(&needed),
+            &frame,
             seed,
             &|from, f| self.shadow_mask(from, f),
             Some(&needed),
