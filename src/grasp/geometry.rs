@@ -180,6 +180,7 @@ fn bounding_sphere(boxes: &[TcpBox]) -> (Vector, f32) {
 mod tests {
     use super::*;
     use crate::run::shipped_root;
+    use rapier3d::math::Rotation;
 
     #[test]
     fn the_franka_like_hand_has_pads_at_its_tip_and_sweeps_its_approach() {
@@ -188,12 +189,15 @@ mod tests {
         let g = GripperGeometry::of(&asset, 0.1);
         assert!((0.07..0.09).contains(&g.max_opening), "{}", g.max_opening);
         assert!((0.01..=0.04).contains(&g.pad_depth));
-        let tcp = Pose::from_translation(Vector::new(0.0, 0.0, 0.2));
+        // Top-down: the approach (TCP z) points at the table.
+        let down = Rotation::from_rotation_x(std::f32::consts::PI);
+        let tcp = Pose::from_parts(Vector::new(0.0, 0.0, 0.2), down);
+        let at = |local: [f32; 3]| tcp.transform_point(Vector::from(local)).to_array();
         // A point between the open fingers is free; one on a finger's path is not.
-        assert!(!g.collides(&tcp, 0.06, &[[0.0, 0.0, 0.2 - 0.005]], 0.0));
-        assert!(g.collides(&tcp, 0.06, &[[0.0, 0.035, 0.2 - 0.05]], 0.0));
+        assert!(!g.collides(&tcp, 0.06, &[at([0.0, 0.0, 0.0])], 0.0));
+        assert!(g.collides(&tcp, 0.06, &[at([0.0, 0.04, -0.05])], 0.0));
         // Too low: the fingertips would go through the table.
-        let low = Pose::from_translation(Vector::new(0.0, 0.0, 0.0005));
+        let low = Pose::from_parts(Vector::new(0.0, 0.0, 0.005), down);
         assert!(g.collides(&low, 0.06, &[], 0.0));
     }
 }

@@ -39,7 +39,7 @@ mod tests {
         let (lo, hi) = wilson_interval(0, 10, Z95);
         assert!(lo == 0.0 && (hi - 0.2775).abs() < 5e-4, "{hi}");
         let (lo, hi) = wilson_interval(10, 10, Z95);
-        assert!((lo - 0.7225).abs() < 5e-4 && hi == 1.0, "{lo}");
+        assert!((lo - 0.7225).abs() < 5e-4 && (hi - 1.0).abs() < 1e-12, "{lo} {hi}");
         assert_eq!(wilson_interval(0, 0, Z95), (0.0, 1.0));
     }
 }
