@@ -2,11 +2,13 @@
 //! so a PyTorch model plugs into graspbed without any Rust.
 //!
 //! The program is started from an argv list, never through a shell. It first writes one line
-//! `{"name", "version", "protocol": 1}`; then, for each request line `{"id", "instruction",
+//! `{"name", "version", "protocol": 1}` (plus `"binary": true` and `"batch": true` if it
+//! takes base64 arrays and batches); then, for each request line `{"id", "instruction",
 //! "points": [[x, y, z], ...], "normals": [[...]]}` (points normalised), it answers one line
-//! `{"id", "scores": [...]}` or `{"id", "error": "..."}`. Each request has a timeout; a
-//! server that crashes, hangs or talks garbage is killed, the request is recorded as a
-//! [`ModelError`], and the next request starts a fresh server.
+//! `{"id", "scores": [...]}` or `{"id", "error": "..."}` (the forms are in [`super::wire`]).
+//! Each request has a timeout; a server that crashes, hangs or talks garbage is killed, the
+//! request (every cloud of it, for a batch) is recorded as a [`ModelError`], and the next
+//! request starts a fresh server.
 
 use std::io::{BufRead, BufReader, Write};
 use std::process::{Child, ChildStdin, Command, Stdio};
@@ -14,19 +16,18 @@ use std::sync::Mutex;
 use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
 use std::time::Duration;
 
-use serde::Deserialize;
+use serde_json::{Map, Value};
 
 use super::model::{AffordanceModel, ModelError, ModelInput, ModelMetadata};
+use super::wire::{self, Features, Response, Transport};
 
-/// The protocol version graspbed speaks.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub use super::wire::PROTOCOL_VERSION;
 
 /// A running server.
 struct Server {
     child: Child,
     stdin: ChildStdin,
     lines: Receiver<std::io::Result<String>>,
-    metadata: ModelMetadata,
 }
 
 impl Drop for Server {
@@ -36,26 +37,13 @@ impl Drop for Server {
     }
 }
 
-#[derive(Deserialize)]
-struct Handshake {
-    name: String,
-    version: String,
-    protocol: u32,
-}
-
-#[derive(Deserialize)]
-struct Response {
-    id: Option<u64>,
-    scores: Option<Vec<Option<f32>>>,
-    error: Option<String>,
-}
-
 /// A model served by a subprocess.
 pub struct ExternalModel {
     argv: Vec<String>,
     timeout: Duration,
     server: Mutex<(Option<Server>, u64)>,
     metadata: ModelMetadata,
+    features: Features,
 }
 
 impl ExternalModel {
@@ -64,13 +52,13 @@ impl ExternalModel {
         if argv.is_empty() {
             return Err(ModelError::Failed("external: no program given".into()));
         }
-        let server = spawn(&argv, timeout)?;
-        let metadata = server.metadata.clone();
+        let (server, metadata, features) = spawn(&argv, timeout)?;
         Ok(ExternalModel {
             argv,
             timeout,
             server: Mutex::new((Some(server), 0)),
             metadata,
+            features,
         })
     }
 
@@ -107,7 +95,10 @@ impl ExternalModel {
 }
 
 /// Starts the server and reads its handshake.
-fn spawn(argv: &[String], timeout: Duration) -> Result<Server, ModelError> {
+fn spawn(
+    argv: &[String],
+    timeout: Duration,
+) -> Result<(Server, ModelMetadata, Features), ModelError> {
     let mut child = Command::new(&argv[0])
         .args(&argv[1..])
         .stdin(Stdio::piped())
@@ -138,36 +129,10 @@ fn spawn(argv: &[String], timeout: Duration) -> Result<Server, ModelError> {
         child,
         stdin,
         lines,
-        metadata: ModelMetadata {
-            name: String::new(),
-            version: String::new(),
-        },
     };
     let line = receive(&mut server, timeout, "the handshake")?;
-    let hello: Handshake = serde_json::from_str(&line)
-        .map_err(|e| ModelError::Failed(format!("bad handshake `{}`: {e}", truncate(&line))))?;
-    if hello.protocol != PROTOCOL_VERSION {
-        return Err(ModelError::Failed(format!(
-            "the server speaks protocol {}, graspbed {PROTOCOL_VERSION}",
-            hello.protocol
-        )));
-    }
-    server.metadata = ModelMetadata {
-        name: hello.name,
-        version: hello.version,
-    };
-    Ok(server)
-}
-
-fn truncate(s: &str) -> String {
-    if s.len() > 80 {
-        format!(
-            "{}...",
-            &s[..s.char_indices().nth(80).map_or(s.len(), |(i, _)| i)]
-        )
-    } else {
-        s.to_string()
-    }
+    let (metadata, features) = wire::parse_handshake(&line)?;
+    Ok((server, metadata, features))
 }
 
 fn receive(server: &mut Server, timeout: Duration, what: &str) -> Result<String, ModelError> {
@@ -192,53 +157,63 @@ fn receive(server: &mut Server, timeout: Duration, what: &str) -> Result<String,
     }
 }
 
-impl AffordanceModel for ExternalModel {
-    fn metadata(&self) -> ModelMetadata {
-        self.metadata.clone()
+impl Transport for ExternalModel {
+    fn features(&self) -> Features {
+        self.features
     }
 
-    fn predict(&self, input: &ModelInput) -> Result<Vec<f32>, ModelError> {
+    fn send(&self, mut request: Map<String, Value>) -> Result<Response, ModelError> {
         let mut guard = self.server.lock().unwrap_or_else(|p| p.into_inner());
         let (slot, next_id) = &mut *guard;
         *next_id += 1;
         let id = *next_id;
         if slot.is_none() {
-            *slot = Some(spawn(&self.argv, self.timeout)?);
+            let (server, _, features) = spawn(&self.argv, self.timeout)?;
+            // Requests are encoded for what the first server announced.
+            if features != self.features {
+                return Err(ModelError::Failed(format!(
+                    "the restarted server announced {features:?}, the first one {:?}",
+                    self.features
+                )));
+            }
+            *slot = Some(server);
         }
         let Some(server) = slot.as_mut() else {
             unreachable!("just started")
         };
-        let mut request = serde_json::json!({ "id": id, "instruction": input.instruction, "points": input.points });
-        if let Some(n) = input.normals {
-            request["normals"] = serde_json::json!(n);
-        }
+        request.insert("id".into(), id.into());
         let result = (|| {
-            writeln!(server.stdin, "{request}")
+            writeln!(server.stdin, "{}", Value::Object(request))
                 .and_then(|_| server.stdin.flush())
                 .map_err(|e| ModelError::Failed(format!("writing the request: {e}")))?;
             let line = receive(server, self.timeout, &format!("request {id}"))?;
-            let response: Response = serde_json::from_str(&line)
-                .map_err(|e| ModelError::Failed(format!("bad JSON `{}`: {e}", truncate(&line))))?;
+            let response = wire::parse_response(&line)?;
             if response.id != Some(id) {
                 return Err(ModelError::Failed(format!(
                     "answer for id {:?} to request {id}",
                     response.id
                 )));
             }
-            if let Some(error) = response.error {
-                return Err(ModelError::Failed(format!("the model reported: {error}")));
-            }
-            let scores = response
-                .scores
-                .ok_or_else(|| ModelError::Failed("a response without scores or error".into()))?;
-            // JSON has no NaN: servers that emit it (Python's default) are read as null here
-            // and rejected by validation as non-finite.
-            Ok(scores.into_iter().map(|s| s.unwrap_or(f32::NAN)).collect())
+            Ok(response)
         })();
-        if let Err(ModelError::Failed(_)) = &result {
+        if result.is_err() {
             // The stream may be out of step: start afresh for the next request.
             *slot = None;
         }
         result
+    }
+}
+
+impl AffordanceModel for ExternalModel {
+    fn metadata(&self) -> ModelMetadata {
+        self.metadata.clone()
+    }
+
+    fn predict(&self, input: &ModelInput) -> Result<Vec<f32>, ModelError> {
+        wire::predict(self, input)
+    }
+
+    fn predict_batch(&self, inputs: &[ModelInput]) -> Vec<Result<Vec<f32>, ModelError>> {
+        wire::predict_batch(self, inputs)
     }
 }

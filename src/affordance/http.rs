@@ -6,11 +6,13 @@
 
 use std::io::{Read, Write};
 use std::net::{TcpStream, ToSocketAddrs};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
-use serde::Deserialize;
+use serde_json::{Map, Value};
 
 use super::model::{AffordanceModel, ModelError, ModelInput, ModelMetadata};
+use super::wire::{self, Features, Response, Transport};
 
 /// A model behind an HTTP endpoint.
 pub struct HttpModel {
@@ -20,18 +22,8 @@ pub struct HttpModel {
     timeout: Duration,
     retries: usize,
     metadata: ModelMetadata,
-}
-
-#[derive(Deserialize)]
-struct Handshake {
-    name: String,
-    version: String,
-}
-
-#[derive(Deserialize)]
-struct Response {
-    scores: Option<Vec<Option<f32>>>,
-    error: Option<String>,
+    features: Features,
+    next_id: AtomicU64,
 }
 
 impl HttpModel {
@@ -61,14 +53,14 @@ impl HttpModel {
                 name: url.to_string(),
                 version: String::new(),
             },
+            features: Features::default(),
+            next_id: AtomicU64::new(0),
         };
         let body = model.request("GET", None)?;
-        let hello: Handshake = serde_json::from_str(&body)
-            .map_err(|e| ModelError::Failed(format!("{url}: bad handshake: {e}")))?;
-        model.metadata = ModelMetadata {
-            name: hello.name,
-            version: hello.version,
-        };
+        let (metadata, features) =
+            wire::parse_handshake(&body).map_err(|e| ModelError::Failed(format!("{url}: {e}")))?;
+        model.metadata = metadata;
+        model.features = features;
         Ok(model)
     }
 
@@ -87,7 +79,7 @@ impl HttpModel {
                         self.host,
                         self.port,
                         self.path,
-                        text.chars().take(120).collect::<String>()
+                        wire::truncate(&text)
                     )));
                 }
                 Err(e) => last = e,
@@ -145,25 +137,29 @@ impl HttpModel {
     }
 }
 
+impl Transport for HttpModel {
+    fn features(&self) -> Features {
+        self.features
+    }
+
+    fn send(&self, mut request: Map<String, Value>) -> Result<Response, ModelError> {
+        let id = self.next_id.fetch_add(1, Ordering::Relaxed) + 1;
+        request.insert("id".into(), id.into());
+        let body = self.request("POST", Some(&Value::Object(request).to_string()))?;
+        wire::parse_response(&body)
+    }
+}
+
 impl AffordanceModel for HttpModel {
     fn metadata(&self) -> ModelMetadata {
         self.metadata.clone()
     }
 
     fn predict(&self, input: &ModelInput) -> Result<Vec<f32>, ModelError> {
-        let mut request = serde_json::json!({ "id": 1, "instruction": input.instruction, "points": input.points });
-        if let Some(n) = input.normals {
-            request["normals"] = serde_json::json!(n);
-        }
-        let body = self.request("POST", Some(&request.to_string()))?;
-        let response: Response = serde_json::from_str(&body)
-            .map_err(|e| ModelError::Failed(format!("bad JSON from the server: {e}")))?;
-        if let Some(error) = response.error {
-            return Err(ModelError::Failed(format!("the model reported: {error}")));
-        }
-        let scores = response
-            .scores
-            .ok_or_else(|| ModelError::Failed("a response without scores or error".into()))?;
-        Ok(scores.into_iter().map(|s| s.unwrap_or(f32::NAN)).collect())
+        wire::predict(self, input)
+    }
+
+    fn predict_batch(&self, inputs: &[ModelInput]) -> Vec<Result<Vec<f32>, ModelError>> {
+        wire::predict_batch(self, inputs)
     }
 }

@@ -7,5 +7,6 @@ pub mod http;
 pub mod instruction;
 pub mod metrics;
 pub mod model;
+pub mod wire;
 
 pub use crate::asset::label::{Affordance, Category};

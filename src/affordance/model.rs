@@ -94,6 +94,11 @@ pub fn validate(points: usize, scores: Vec<f32>) -> Result<Vec<f32>, ModelError>
     Ok(scores)
 }
 
+/// The most clouds a model is handed in one go by the batching models (one ONNX run, one
+/// request over the wire): it bounds memory and the time one request may take, whatever the
+/// size of the batch the caller passes.
+pub const MAX_BATCH: usize = 32;
+
 /// An affordance model: normalised cloud + instruction -> one score in [0, 1] per point.
 pub trait AffordanceModel: Send + Sync {
     /// Name and version.
@@ -102,7 +107,8 @@ pub trait AffordanceModel: Send + Sync {
     /// Scores for one input (unvalidated: callers go through [`Model::predict`]).
     fn predict(&self, input: &ModelInput) -> Result<Vec<f32>, ModelError>;
 
-    /// Scores for several inputs; the default runs them one by one.
+    /// Scores for several inputs, one result per input in order (unvalidated, as
+    /// [`AffordanceModel::predict`]); the default runs them one by one.
     fn predict_batch(&self, inputs: &[ModelInput]) -> Vec<Result<Vec<f32>, ModelError>> {
         inputs.iter().map(|i| self.predict(i)).collect()
     }
@@ -176,23 +182,64 @@ impl Model {
     /// Validated scores for `input`. `truth` reaches only the oracle.
     pub fn predict(&self, input: &ModelInput, truth: &GroundTruth) -> Result<Vec<f32>, ModelError> {
         let raw = match self {
-            Model::Oracle(resolver) => {
-                let label = resolver.resolve(input.instruction).label.ok_or_else(|| {
-                    ModelError::Failed(format!(
-                        "the oracle cannot resolve `{}` to a label",
-                        input.instruction
-                    ))
-                })?;
-                truth
-                    .labels
-                    .iter()
-                    .map(|row| row[label.channel()])
-                    .collect()
-            }
-            Model::Blind(m) => m.predict(input)?,
+            Model::Oracle(resolver) => oracle(resolver, input, truth),
+            Model::Blind(m) => m.predict(input),
         };
-        validate(input.points.len(), raw)
+        validate(input.points.len(), raw?)
     }
+
+    /// Validated scores for several inputs, one result per input in order, through the
+    /// model's batch path (one ONNX run or one request for many clouds, where the model has
+    /// one). `truths[i]` belongs to `inputs[i]` and reaches only the oracle.
+    pub fn predict_batch(
+        &self,
+        inputs: &[ModelInput],
+        truths: &[GroundTruth],
+    ) -> Vec<Result<Vec<f32>, ModelError>> {
+        let raw = match self {
+            Model::Oracle(resolver) => inputs
+                .iter()
+                .enumerate()
+                .map(|(i, input)| {
+                    let truth = truths.get(i).ok_or_else(|| {
+                        ModelError::Failed(format!("no ground truth for input {i}"))
+                    })?;
+                    oracle(resolver, input, truth)
+                })
+                .collect(),
+            Model::Blind(m) => m.predict_batch(inputs),
+        };
+        // A model that returns fewer results than inputs fails the missing ones, not the run.
+        let mut raw = raw.into_iter();
+        inputs
+            .iter()
+            .map(|input| {
+                let result = raw.next().unwrap_or_else(|| {
+                    Err(ModelError::Failed("the model returned no result".into()))
+                });
+                validate(input.points.len(), result?)
+            })
+            .collect()
+    }
+}
+
+/// The oracle's scores: the ground truth of the label the instruction resolves to.
+fn oracle(
+    resolver: &Resolver,
+    input: &ModelInput,
+    truth: &GroundTruth,
+) -> Result<Vec<f32>, ModelError> {
+    let label = resolver.resolve(input.instruction).label.ok_or_else(|| {
+        ModelError::Failed(format!(
+            "the oracle cannot resolve `{}` to a label",
+            input.instruction
+        ))
+    })?;
+    Ok(truth
+        .labels
+        .iter()
+        .map(|row| row[label.channel()])
+        .collect())
 }
 
 /// Every point scores 0.5: the chance lower bound.

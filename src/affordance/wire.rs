@@ -1,0 +1,419 @@
+//! The JSON protocol shared by the subprocess (`external:`) and HTTP (`http://`) models: the
+//! handshake, requests for one cloud or a batch (arrays as JSON or as base64 little-endian
+//! f32), their answers, and the predict / batch logic on top of a transport.
+//!
+//! The transports only move one JSON request and one JSON answer; everything about what is in
+//! them lives here, so both speak exactly the same protocol.
+
+use serde::Deserialize;
+use serde_json::{Map, Value, json};
+
+use super::model::{MAX_BATCH, ModelError, ModelInput, ModelMetadata};
+
+/// The protocol version graspbed speaks.
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// What a server announced in its handshake, beyond its name.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Features {
+    /// Arrays travel as base64 of little-endian f32 (`points_b64`, `normals_b64`).
+    pub binary: bool,
+    /// A request may carry several clouds (`batch`).
+    pub batch: bool,
+}
+
+#[derive(Deserialize)]
+struct Handshake {
+    name: String,
+    version: String,
+    protocol: u32,
+    #[serde(default)]
+    binary: bool,
+    #[serde(default)]
+    batch: bool,
+}
+
+/// Parses a handshake `{"name", "version", "protocol": 1, "binary"?, "batch"?}`.
+pub fn parse_handshake(text: &str) -> Result<(ModelMetadata, Features), ModelError> {
+    let hello: Handshake = serde_json::from_str(text)
+        .map_err(|e| ModelError::Failed(format!("bad handshake `{}`: {e}", truncate(text))))?;
+    if hello.protocol != PROTOCOL_VERSION {
+        return Err(ModelError::Failed(format!(
+            "the server speaks protocol {}, graspbed {PROTOCOL_VERSION}",
+            hello.protocol
+        )));
+    }
+    Ok((
+        ModelMetadata {
+            name: hello.name,
+            version: hello.version,
+        },
+        Features {
+            binary: hello.binary,
+            batch: hello.batch,
+        },
+    ))
+}
+
+/// At most 80 characters of `s`, for error messages quoting what a server sent.
+pub fn truncate(s: &str) -> String {
+    match s.char_indices().nth(80) {
+        Some((i, _)) => format!("{}...", &s[..i]),
+        None => s.to_string(),
+    }
+}
+
+/// One cloud's fields: `instruction`, `points` and `normals` as JSON arrays, or, in binary
+/// form, `n`, `points_b64` and `normals_b64`.
+fn cloud(input: &ModelInput, binary: bool) -> Map<String, Value> {
+    let mut m = Map::new();
+    m.insert("instruction".into(), json!(input.instruction));
+    if binary {
+        m.insert("n".into(), json!(input.points.len()));
+        m.insert(
+            "points_b64".into(),
+            json!(encode_f32(input.points.as_flattened())),
+        );
+        if let Some(n) = input.normals {
+            m.insert("normals_b64".into(), json!(encode_f32(n.as_flattened())));
+        }
+    } else {
+        m.insert("points".into(), json!(input.points));
+        if let Some(n) = input.normals {
+            m.insert("normals".into(), json!(n));
+        }
+    }
+    m
+}
+
+/// The request for one cloud, with `id` for the transport to fill in.
+pub fn request(input: &ModelInput, features: Features) -> Map<String, Value> {
+    cloud(input, features.binary)
+}
+
+/// The request for several clouds: `{"id", "batch": [cloud, ...]}`.
+pub fn batch_request(inputs: &[ModelInput], features: Features) -> Map<String, Value> {
+    let mut m = Map::new();
+    m.insert(
+        "batch".into(),
+        Value::Array(
+            inputs
+                .iter()
+                .map(|i| Value::Object(cloud(i, features.binary)))
+                .collect(),
+        ),
+    );
+    m
+}
+
+/// One cloud's answer: `scores`, `scores_b64` or `error`.
+#[derive(Deserialize)]
+struct Entry {
+    scores: Option<Vec<Option<f32>>>,
+    scores_b64: Option<String>,
+    error: Option<String>,
+}
+
+impl Entry {
+    fn into_scores(self) -> Result<Vec<f32>, ModelError> {
+        if let Some(error) = self.error {
+            return Err(ModelError::Failed(format!("the model reported: {error}")));
+        }
+        if let Some(b64) = self.scores_b64 {
+            let bytes = decode_base64(&b64)
+                .map_err(|e| ModelError::Failed(format!("`scores_b64` is not base64: {e}")))?;
+            return decode_f32(&bytes)
+                .map_err(|e| ModelError::Failed(format!("`scores_b64`: {e}")));
+        }
+        let scores = self.scores.ok_or_else(|| {
+            ModelError::Failed("an answer without `scores`, `scores_b64` or `error`".into())
+        })?;
+        // JSON has no NaN: servers that emit it (Python's default) are read as null here and
+        // rejected by validation as non-finite.
+        Ok(scores.into_iter().map(|s| s.unwrap_or(f32::NAN)).collect())
+    }
+}
+
+/// A server's answer to one request.
+#[derive(Deserialize)]
+pub struct Response {
+    /// The request it answers.
+    pub id: Option<u64>,
+    #[serde(flatten)]
+    entry: Entry,
+    batch: Option<Vec<Entry>>,
+}
+
+/// Parses an answer; text that is not a JSON answer is an error quoting it.
+pub fn parse_response(text: &str) -> Result<Response, ModelError> {
+    serde_json::from_str(text)
+        .map_err(|e| ModelError::Failed(format!("bad JSON `{}`: {e}", truncate(text))))
+}
+
+impl Response {
+    /// The scores of a one-cloud request.
+    pub fn into_scores(self) -> Result<Vec<f32>, ModelError> {
+        self.entry.into_scores()
+    }
+
+    /// The results of a batch request of `count` clouds: each entry succeeds or fails on its
+    /// own; an answer that is not a batch of `count` entries fails them all.
+    pub fn into_batch(self, count: usize) -> Result<Vec<Result<Vec<f32>, ModelError>>, ModelError> {
+        let Some(entries) = self.batch else {
+            // A server may refuse a whole batch with one `error`.
+            return Err(match self.entry.into_scores() {
+                Err(e) => e,
+                Ok(_) => ModelError::Failed("a batch request answered without `batch`".into()),
+            });
+        };
+        if entries.len() != count {
+            return Err(ModelError::Failed(format!(
+                "a batch of {count} clouds answered with {} entries",
+                entries.len()
+            )));
+        }
+        Ok(entries.into_iter().map(Entry::into_scores).collect())
+    }
+}
+
+/// Moves one request to a server and its answer back: the part the subprocess and HTTP
+/// models do differently.
+pub trait Transport {
+    /// What the server announced.
+    fn features(&self) -> Features;
+
+    /// Sends `request` (the transport adds the `id`) and returns the parsed answer. An error
+    /// here fails every cloud of the request.
+    fn send(&self, request: Map<String, Value>) -> Result<Response, ModelError>;
+}
+
+/// Scores for one cloud over `transport`.
+pub fn predict(transport: &impl Transport, input: &ModelInput) -> Result<Vec<f32>, ModelError> {
+    transport
+        .send(request(input, transport.features()))?
+        .into_scores()
+}
+
+/// Scores for several clouds over `transport`: batch requests of at most [`MAX_BATCH`] clouds
+/// when the server announced `batch`, one request per cloud otherwise.
+pub fn predict_batch(
+    transport: &impl Transport,
+    inputs: &[ModelInput],
+) -> Vec<Result<Vec<f32>, ModelError>> {
+    let features = transport.features();
+    if !features.batch {
+        return inputs.iter().map(|i| predict(transport, i)).collect();
+    }
+    inputs
+        .chunks(MAX_BATCH)
+        .flat_map(|chunk| {
+            match transport
+                .send(batch_request(chunk, features))
+                .and_then(|r| r.into_batch(chunk.len()))
+            {
+                Ok(results) => results,
+                Err(e) => vec![Err(e); chunk.len()],
+            }
+        })
+        .collect()
+}
+
+/// Little-endian bytes of `values`, base64-encoded.
+pub fn encode_f32(values: &[f32]) -> String {
+    let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+    encode_base64(&bytes)
+}
+
+/// `bytes` read as little-endian f32; a length that is not a multiple of 4 is an error.
+pub fn decode_f32(bytes: &[u8]) -> Result<Vec<f32>, String> {
+    if !bytes.len().is_multiple_of(4) {
+        return Err(format!(
+            "{} bytes is not a whole number of f32 (4 bytes each)",
+            bytes.len()
+        ));
+    }
+    Ok(bytes
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect())
+}
+
+const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+
+/// Standard base64 (RFC 4648, `+/`, `=` padding), as Python's `base64.b64encode` writes it.
+pub fn encode_base64(bytes: &[u8]) -> String {
+    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for chunk in bytes.chunks(3) {
+        let b = [
+            chunk[0],
+            chunk.get(1).copied().unwrap_or(0),
+            chunk.get(2).copied().unwrap_or(0),
+        ];
+        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+        for (i, shift) in [18, 12, 6, 0].into_iter().enumerate() {
+            if i <= chunk.len() {
+                out.push(ALPHABET[(n >> shift) as usize & 63] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+/// Decodes standard padded base64; the error names the first thing wrong and where.
+pub fn decode_base64(text: &str) -> Result<Vec<u8>, String> {
+    let bytes = text.as_bytes();
+    if !bytes.len().is_multiple_of(4) {
+        return Err(format!("its length {} is not a multiple of 4", bytes.len()));
+    }
+    let mut out = Vec::with_capacity(bytes.len() / 4 * 3);
+    for (q, quad) in bytes.chunks_exact(4).enumerate() {
+        let last = (q + 1) * 4 == bytes.len();
+        let pad = quad.iter().rev().take_while(|&&c| c == b'=').count();
+        if pad > 2 || (pad > 0 && !last) {
+            return Err(format!(
+                "misplaced `=` padding in characters {}..{}",
+                q * 4,
+                q * 4 + 4
+            ));
+        }
+        let mut n = 0u32;
+        for (i, &c) in quad[..4 - pad].iter().enumerate() {
+            let v = match c {
+                b'A'..=b'Z' => c - b'A',
+                b'a'..=b'z' => c - b'a' + 26,
+                b'0'..=b'9' => c - b'0' + 52,
+                b'+' => 62,
+                b'/' => 63,
+                _ => {
+                    return Err(format!(
+                        "character {:?} at offset {} is not in the base64 alphabet",
+                        char::from(c),
+                        q * 4 + i
+                    ));
+                }
+            };
+            n |= u32::from(v) << (18 - 6 * i);
+        }
+        let decoded = [(n >> 16) as u8, (n >> 8) as u8, n as u8];
+        out.extend_from_slice(&decoded[..3 - pad]);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_round_trips_and_matches_the_rfc_vectors() {
+        // RFC 4648 section 10.
+        for (plain, coded) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
+            assert_eq!(encode_base64(plain.as_bytes()), coded);
+            assert_eq!(decode_base64(coded).unwrap(), plain.as_bytes());
+        }
+        let all: Vec<u8> = (0..=255).collect();
+        assert_eq!(decode_base64(&encode_base64(&all)).unwrap(), all);
+        let values = [0.0f32, -1.5, 1e-7, f32::MAX, 0.25];
+        assert_eq!(
+            decode_f32(&decode_base64(&encode_f32(&values)).unwrap()).unwrap(),
+            values
+        );
+        // 1.0f32 is 00 00 80 3f little-endian.
+        assert_eq!(encode_f32(&[1.0]), "AACAPw==");
+    }
+
+    #[test]
+    fn bad_base64_and_byte_counts_are_named() {
+        assert!(decode_base64("Zm9").unwrap_err().contains("multiple of 4"));
+        assert!(
+            decode_base64("Zm!v")
+                .unwrap_err()
+                .contains("'!' at offset 2")
+        );
+        assert!(decode_base64("Zg==Zm9v").unwrap_err().contains("padding"));
+        assert!(decode_base64("Z===").unwrap_err().contains("padding"));
+        assert!(decode_f32(&[0, 0, 128]).unwrap_err().contains("3 bytes"));
+    }
+
+    #[test]
+    fn answers_decode_from_either_form_and_batches_fail_per_entry() {
+        let json = parse_response(r#"{"id": 3, "scores": [0.5, null]}"#).unwrap();
+        assert_eq!(json.id, Some(3));
+        let s = json.into_scores().unwrap();
+        assert!(s[0] == 0.5 && s[1].is_nan());
+        let b64 = parse_response(r#"{"id": 3, "scores_b64": "AACAPw=="}"#).unwrap();
+        assert_eq!(b64.into_scores().unwrap(), [1.0]);
+        let bad = parse_response(r#"{"id": 3, "scores_b64": "AACAPw="}"#).unwrap();
+        assert!(
+            matches!(bad.into_scores(), Err(ModelError::Failed(m)) if m.contains("scores_b64"))
+        );
+        let batch = parse_response(
+            r#"{"id": 4, "batch": [{"scores": [1.0]}, {"error": "no"}, {"scores_b64": "AACAPw=="}]}"#,
+        )
+        .unwrap()
+        .into_batch(3)
+        .unwrap();
+        assert_eq!(batch[0], Ok(vec![1.0]));
+        assert!(matches!(&batch[1], Err(ModelError::Failed(m)) if m.contains("reported: no")));
+        assert_eq!(batch[2], Ok(vec![1.0]));
+        let short = parse_response(r#"{"id": 4, "batch": [{"scores": [1.0]}]}"#).unwrap();
+        assert!(
+            matches!(short.into_batch(2), Err(ModelError::Failed(m)) if m.contains("1 entries"))
+        );
+        let refused = parse_response(r#"{"id": 4, "error": "too big"}"#).unwrap();
+        assert!(
+            matches!(refused.into_batch(2), Err(ModelError::Failed(m)) if m.contains("too big"))
+        );
+        assert!(parse_response("not json").is_err());
+    }
+
+    #[test]
+    fn requests_carry_arrays_or_base64_and_handshakes_announce_features() {
+        let points = [[1.0f32, 0.0, 0.0], [0.0, 1.0, 0.0]];
+        let input = ModelInput {
+            points: &points,
+            normals: None,
+            instruction: "Hold it",
+        };
+        let plain = request(&input, Features::default());
+        assert_eq!(plain["points"], json!(points));
+        assert!(!plain.contains_key("normals"));
+        let binary = request(
+            &input,
+            Features {
+                binary: true,
+                batch: false,
+            },
+        );
+        assert_eq!(binary["n"], 2);
+        assert_eq!(
+            binary["points_b64"],
+            json!(encode_f32(&[1.0, 0.0, 0.0, 0.0, 1.0, 0.0]))
+        );
+        assert!(!binary.contains_key("points"));
+        let batch = batch_request(&[input, input], Features::default());
+        assert_eq!(batch["batch"].as_array().unwrap().len(), 2);
+        let (meta, features) =
+            parse_handshake(r#"{"name": "m", "version": "1", "protocol": 1, "batch": true}"#)
+                .unwrap();
+        assert_eq!(meta.name, "m");
+        assert_eq!(
+            features,
+            Features {
+                binary: false,
+                batch: true
+            }
+        );
+        assert!(parse_handshake(r#"{"name": "m", "version": "1", "protocol": 2}"#).is_err());
+    }
+}
