@@ -1,26 +1,13 @@
 //! `graspbed render`, `gen` and `gen-merge` as a user runs them: real objects, real files,
 //! Python reading the pickles, determinism across threads and shards, resume.
 
+mod common;
+
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
-fn graspbed(args: &[&str], threads: usize) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_graspbed"))
-        .args(args)
-        .env("RAYON_NUM_THREADS", threads.to_string())
-        .env_remove("SLURM_ARRAY_TASK_ID")
-        .env_remove("JOB_COMPLETION_INDEX")
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the graspbed binary runs")
-}
-
-fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("graspbed-gen-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
+use common::{graspbed, temp};
 
 /// Every file under `dir`, relative path -> bytes.
 fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {

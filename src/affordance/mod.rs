@@ -7,6 +7,8 @@ pub mod http;
 pub mod instruction;
 pub mod metrics;
 pub mod model;
+#[cfg(feature = "onnx")]
+pub mod onnx;
 pub mod wire;
 
 pub use crate::asset::label::{Affordance, Category};

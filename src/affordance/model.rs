@@ -134,15 +134,16 @@ pub enum SpecError {
     /// The model could not be started.
     #[error("`{0}`: {1}")]
     Start(String, String),
-    /// A known form this build cannot run yet.
-    #[error("`{0}`: this model kind is not available in this version of graspbed yet")]
-    NotYetAvailable(String),
+    /// A known form this build cannot run (the message says why).
+    #[error("`{0}`: {1}")]
+    NotYetAvailable(String, String),
 }
 
 impl Model {
     /// Parses a SPEC: `oracle`, `uniform`, `random`, `geometric`, `external:PROGRAM ARG...`
     /// (a subprocess speaking the JSON-lines protocol; started here), `http://HOST:PORT/PATH`
-    /// (the same JSON over HTTP); `onnx:` is recognised but not available yet.
+    /// (the same JSON over HTTP), `onnx:PATH` (an ONNX graph run in-process; needs the `onnx`
+    /// cargo feature, on by default).
     pub fn from_spec(spec: &str) -> Result<Model, SpecError> {
         let blind = |m: Arc<dyn AffordanceModel>| Ok(Model::Blind(m));
         match spec.trim() {
@@ -163,7 +164,19 @@ impl Model {
                         .map_err(|e| SpecError::Start(s.to_string(), e.to_string()))?;
                 blind(Arc::new(model))
             }
-            s if s.starts_with("onnx:") => Err(SpecError::NotYetAvailable(s.to_string())),
+            #[cfg(feature = "onnx")]
+            s if s.starts_with("onnx:") => {
+                let model = super::onnx::OnnxModel::load(&s["onnx:".len()..])
+                    .map_err(|e| SpecError::Start(s.to_string(), e.to_string()))?;
+                blind(Arc::new(model))
+            }
+            #[cfg(not(feature = "onnx"))]
+            s if s.starts_with("onnx:") => Err(SpecError::NotYetAvailable(
+                s.to_string(),
+                "this build of graspbed lacks the `onnx` cargo feature (rebuild without \
+                 `--no-default-features`, or with `--features onnx`)"
+                    .into(),
+            )),
             s => Err(SpecError::Unknown(s.to_string())),
         }
     }
@@ -350,9 +363,16 @@ mod tests {
             Model::from_spec("magic"),
             Err(SpecError::Unknown(_))
         ));
-        assert!(matches!(
-            Model::from_spec("onnx:model.onnx"),
-            Err(SpecError::NotYetAvailable(_))
-        ));
+        // Without the `onnx` feature the SPEC is known but refused, saying why; with it, a
+        // missing file is a start error naming the path.
+        let onnx = Model::from_spec("onnx:no/such/model.onnx");
+        #[cfg(not(feature = "onnx"))]
+        assert!(
+            matches!(&onnx, Err(SpecError::NotYetAvailable(_, why)) if why.contains("`onnx` cargo feature"))
+        );
+        #[cfg(feature = "onnx")]
+        assert!(
+            matches!(&onnx, Err(SpecError::Start(_, why)) if why.contains("no/such/model.onnx"))
+        );
     }
 }

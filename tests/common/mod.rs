@@ -1,7 +1,9 @@
-//! Shared helpers of the integration tests: the shipped grippers and primitive objects.
+//! Shared helpers of the integration tests: the graspbed binary, temporary folders, the
+//! shipped grippers and primitive objects.
 #![allow(dead_code)]
 
 use std::path::PathBuf;
+use std::process::Command;
 use std::sync::Arc;
 
 use graspbed::asset::object::{MassSpec, ObjectOptions};
@@ -14,6 +16,26 @@ pub const SHIPPED_GRIPPERS: [&str; 3] = ["parallel_jaw", "franka_like", "linkage
 
 pub fn repo(path: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(path)
+}
+
+/// Runs the graspbed binary from the repository root with `threads` rayon threads and no
+/// shard variables from the environment.
+pub fn graspbed(args: &[&str], threads: usize) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_graspbed"))
+        .args(args)
+        .env("RAYON_NUM_THREADS", threads.to_string())
+        .env_remove("SLURM_ARRAY_TASK_ID")
+        .env_remove("JOB_COMPLETION_INDEX")
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the graspbed binary runs")
+}
+
+/// A fresh, empty-to-be temporary folder of this test process.
+pub fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("graspbed-gen-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
 }
 
 pub fn gripper(name: &str) -> Arc<GripperAsset> {
