@@ -3,6 +3,8 @@
 //! handshake. A plain HTTP/1.1 client on a TCP stream: loopback and lab servers need no TLS,
 //! and it keeps graspbed free of a web stack. Connection failures and timeouts are retried
 //! with a short back-off; non-200 answers and bad JSON are model errors naming the cause.
+//! Binary arrays and batches work as over the subprocess, when the handshake announces them:
+//! both transports share [`super::wire`].
 
 use std::io::{Read, Write};
 use std::net::{TcpStream, ToSocketAddrs};
