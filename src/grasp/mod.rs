@@ -10,6 +10,7 @@ pub mod trial;
 
 pub use geometry::GripperGeometry;
 pub use policy::{GraspPolicy, Observation, PlannedGrasp, PolicyError, policy_by_name};
+pub use quality::{ContactPoint, GraspQuality, QualityOptions, grasp_quality};
 pub use score::{TaskFailure, TaskScore, score_outcome};
 pub use trial::{
     Disturbances, FailureCause, Grasp, Phase, TrialConfig, TrialOutcome, execute_grasp, run_trial,
