@@ -179,6 +179,22 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Train the built-in learned model (PAVLM-lite) on a `graspbed gen` folder; writes the
+    /// best epoch's weights (by validation mAP) as safetensors.
+    Train {
+        /// A `graspbed gen` folder (train and val parts are read).
+        #[arg(long)]
+        data: PathBuf,
+        /// The weights file to write (checkpointed atomically after improving epochs).
+        #[arg(long)]
+        out: PathBuf,
+        /// Epochs.
+        #[arg(long, default_value_t = 20)]
+        epochs: usize,
+        /// Seed of the initialisation and of every random choice.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
     /// Resolve instructions to affordance labels: one JSON object per text.
     Resolve {
         /// The texts.
@@ -642,6 +658,22 @@ fn run(cli: Cli, text: &mut String) -> Result<()> {
                 .with_context(|| format!("writing {}", file.display()))?;
             }
             out_str!(out, "{}", report.to_table());
+            Ok(())
+        }
+        Command::Train {
+            data,
+            out: file,
+            epochs,
+            seed,
+        } => {
+            let args = run::train::TrainArgs {
+                data,
+                out: file,
+                epochs,
+                seed,
+                show_progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+            };
+            out_str!(out, "{}", run::train::run_train(&args)?);
             Ok(())
         }
         Command::Resolve { texts, phrasings } => {

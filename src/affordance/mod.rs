@@ -5,6 +5,7 @@ pub mod external;
 pub mod geometric;
 pub mod http;
 pub mod instruction;
+pub mod learned;
 pub mod metrics;
 pub mod model;
 

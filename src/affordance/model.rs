@@ -157,6 +157,10 @@ impl Model {
                         .map_err(|e| SpecError::Start(s.to_string(), e.to_string()))?;
                 blind(Arc::new(model))
             }
+            "learned" => super::learned::from_spec("learned", None),
+            s if s.starts_with("learned:") => {
+                super::learned::from_spec(s, Some(&s["learned:".len()..]))
+            }
             s if s.starts_with("onnx:") => Err(SpecError::NotYetAvailable(s.to_string())),
             s => Err(SpecError::Unknown(s.to_string())),
         }

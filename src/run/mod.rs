@@ -16,6 +16,7 @@ pub mod report;
 pub mod runner;
 pub mod scenario;
 pub mod stats;
+pub mod train;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;

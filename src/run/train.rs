@@ -1,0 +1,179 @@
+//! `graspbed train`: PAVLM-lite from a `graspbed gen` folder (partial views and full shapes
+//! together), with a progress bar, validation metrics per epoch and atomic checkpoints.
+
+use std::path::{Path, PathBuf};
+
+/// What `graspbed train` was asked.
+#[derive(Clone, Debug)]
+pub struct TrainArgs {
+    /// A `graspbed gen` folder.
+    pub data: PathBuf,
+    /// The weights file to write.
+    pub out: PathBuf,
+    /// Epochs.
+    pub epochs: usize,
+    /// Seed.
+    pub seed: u64,
+    /// Draw a progress bar (a terminal).
+    pub show_progress: bool,
+}
+
+/// Why `graspbed train` failed.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainCommandError {
+    /// Built without candle.
+    #[error(
+        "graspbed was built without the `learned` feature: rebuild with default features to train"
+    )]
+    NotBuilt,
+    /// The dataset could not be read.
+    #[error(transparent)]
+    Data(#[from] super::dataset::GenError),
+    /// No training samples.
+    #[error("{}: no samples in the train part (is it a `graspbed gen` folder?)", .0.display())]
+    Empty(PathBuf),
+    /// Training failed.
+    #[cfg(feature = "learned")]
+    #[error(transparent)]
+    Train(#[from] crate::affordance::learned::train::TrainError),
+}
+
+/// Reads one part of a dataset as training clouds.
+#[cfg(feature = "learned")]
+pub fn training_clouds(
+    data: &Path,
+    part: super::dataset::Part,
+) -> Result<Vec<crate::affordance::learned::train::TrainCloud>, TrainCommandError> {
+    let shapes = super::dataset::read_part(data, part)?;
+    Ok(shapes
+        .into_iter()
+        .flat_map(|s| {
+            let affordances = s.meta.category.affordances().to_vec();
+            s.samples
+                .into_iter()
+                .map(move |x| crate::affordance::learned::train::TrainCloud {
+                    full: x.view_id.is_none(),
+                    points: x.cloud.points,
+                    labels: x.cloud.labels,
+                    affordances: affordances.clone(),
+                })
+        })
+        .collect())
+}
+
+/// Runs `graspbed train`; returns the summary to print.
+#[cfg(feature = "learned")]
+pub fn run_train(args: &TrainArgs) -> Result<String, TrainCommandError> {
+    use crate::affordance::learned::train::{Progress, TrainOptions, train};
+    use std::fmt::Write;
+    let train_set = training_clouds(&args.data, super::dataset::Part::Train)?;
+    if train_set.is_empty() {
+        return Err(TrainCommandError::Empty(args.data.clone()));
+    }
+    let val_set = training_clouds(&args.data, super::dataset::Part::Val)?;
+    let mut options = TrainOptions {
+        epochs: args.epochs,
+        seed: args.seed,
+        out: args.out.clone(),
+        ..TrainOptions::default()
+    };
+    options.notes.insert(
+        "command".into(),
+        format!(
+            "graspbed train --data {} --out {} --epochs {} --seed {}",
+            args.data.display(),
+            args.out.display(),
+            args.epochs,
+            args.seed
+        ),
+    );
+    options.notes.insert(
+        "data".into(),
+        format!(
+            "{} training clouds, {} validation clouds",
+            train_set.len(),
+            val_set.len()
+        ),
+    );
+    let bar = if args.show_progress {
+        indicatif::ProgressBar::new(0)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "epoch {prefix} {bar:40} {pos}/{len} steps, loss {msg} eta {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let started = std::time::Instant::now();
+    let mut log = String::new();
+    let mut recent = Vec::new();
+    let report = train(&train_set, &val_set, &options, &mut |p| match p {
+        Progress::Start {
+            steps_per_epoch,
+            epochs,
+        } => bar.set_length((steps_per_epoch * epochs) as u64),
+        Progress::Step { epoch, loss } => {
+            recent.push(loss);
+            if recent.len() > 20 {
+                recent.remove(0);
+            }
+            bar.set_prefix(epoch.to_string());
+            bar.set_message(format!(
+                "{:.4}",
+                recent.iter().sum::<f32>() / recent.len() as f32
+            ));
+            bar.inc(1);
+        }
+        Progress::Epoch {
+            epoch,
+            train_loss,
+            val,
+            saved,
+        } => {
+            let pct = |v: Option<f64>| v.map_or("-".into(), |x| format!("{:.2}", 100.0 * x));
+            let line = match val {
+                Some((partial, full)) => format!(
+                    "epoch {epoch}: train loss {train_loss:.4}; val partial mAP {} AUC {} aIoU {}; full mAP {}{} ({:.0} s)",
+                    pct(partial.mAP),
+                    pct(partial.AUC),
+                    pct(partial.aIoU),
+                    pct(full.mAP),
+                    if saved { "; checkpoint written" } else { "" },
+                    started.elapsed().as_secs_f64()
+                ),
+                None => format!(
+                    "epoch {epoch}: train loss {train_loss:.4}{} ({:.0} s)",
+                    if saved { "; checkpoint written" } else { "" },
+                    started.elapsed().as_secs_f64()
+                ),
+            };
+            if args.show_progress {
+                bar.println(&line);
+            } else {
+                eprintln!("{line}");
+            }
+            let _ = writeln!(log, "{line}");
+        }
+    })?;
+    bar.finish_and_clear();
+    let _ = writeln!(
+        log,
+        "trained {} steps on {} clouds ({} skipped) in {:.0} s; best epoch {} written to {}",
+        report.step_losses.len(),
+        train_set.len() - report.skipped,
+        report.skipped,
+        started.elapsed().as_secs_f64(),
+        report.best_epoch,
+        args.out.display()
+    );
+    Ok(log)
+}
+
+/// Runs `graspbed train`: this build has no learned model.
+#[cfg(not(feature = "learned"))]
+pub fn run_train(args: &TrainArgs) -> Result<String, TrainCommandError> {
+    let _: &Path = &args.data;
+    Err(TrainCommandError::NotBuilt)
+}
