@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use graspbed::affordance::learned::train::{TrainCloud, TrainOptions, train, validate};
-use graspbed::affordance::learned::weights::{self, WeightsError};
+use graspbed::affordance::learned::weights::WeightsError;
 use graspbed::affordance::learned::{Learned, shipped_weights_path};
 use graspbed::affordance::model::{Model, SpecError};
 use graspbed::run::dataset::{GenOptions, Part, Split, generate};
@@ -32,7 +32,7 @@ fn gen_set(out: &Path, objects: &[&str], views: usize, points: usize, seed: u64)
         views,
         poses: 1,
         points,
-        noise: DepthNoise::Kinect,
+        noise: DepthNoise::preset("kinect").unwrap(),
         seed,
         split: Split::Seen,
         ..GenOptions::default()
@@ -260,4 +260,41 @@ fn bad_weight_files_give_clear_errors() {
     let missing = repo("models/no_such_file.safetensors");
     let err = Learned::load(&missing).err().unwrap().to_string();
     assert!(err.contains("no_such_file.safetensors"), "{err}");
+}
+
+/// The budget: inference <= 30 ms per 2048-point cloud on one core. A measurement, so
+/// not run by default (a loaded CI machine would make it flaky); BENCHMARKS.md gives the
+/// command: `RAYON_NUM_THREADS=1 cargo test --release --test learned -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn inference_takes_at_most_30_ms_per_2048_point_cloud() {
+    let model = Learned::load(&shipped_weights_path()).unwrap();
+    // A Fibonacci sphere: content does not change the cost, only the point count does.
+    let n = 2048;
+    let points: Vec<[f32; 3]> = (0..n)
+        .map(|i| {
+            let z = 1.0 - 2.0 * (i as f32 + 0.5) / n as f32;
+            let r = (1.0 - z * z).sqrt();
+            let t = i as f32 * 2.399_963;
+            [r * t.cos(), r * t.sin(), z]
+        })
+        .collect();
+    let label = graspbed::asset::Affordance::Grasp;
+    for _ in 0..3 {
+        model.predict_label(&points, label).unwrap();
+    }
+    let mut ms: Vec<f64> = (0..30)
+        .map(|_| {
+            let t = std::time::Instant::now();
+            let s = model.predict_label(&points, label).unwrap();
+            assert_eq!(s.len(), n);
+            t.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    ms.sort_by(f64::total_cmp);
+    println!(
+        "inference per 2048-point cloud: median {:.1} ms, min {:.1} ms, max {:.1} ms",
+        ms[15], ms[0], ms[29]
+    );
+    assert!(ms[15] <= 30.0, "median {:.1} ms", ms[15]);
 }

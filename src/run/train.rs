@@ -65,7 +65,6 @@ pub fn training_clouds(
 #[cfg(feature = "learned")]
 pub fn run_train(args: &TrainArgs) -> Result<String, TrainCommandError> {
     use crate::affordance::learned::train::{Progress, TrainOptions, train};
-    use std::fmt::Write;
     let train_set = training_clouds(&args.data, super::dataset::Part::Train)?;
     if train_set.is_empty() {
         return Err(TrainCommandError::Empty(args.data.clone()));
@@ -107,7 +106,6 @@ pub fn run_train(args: &TrainArgs) -> Result<String, TrainCommandError> {
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let started = std::time::Instant::now();
-    let mut log = String::new();
     let mut recent = Vec::new();
     let report = train(&train_set, &val_set, &options, &mut |p| match p {
         Progress::Start {
@@ -154,12 +152,10 @@ pub fn run_train(args: &TrainArgs) -> Result<String, TrainCommandError> {
             } else {
                 eprintln!("{line}");
             }
-            let _ = writeln!(log, "{line}");
         }
     })?;
     bar.finish_and_clear();
-    let _ = writeln!(
-        log,
+    Ok(format!(
         "trained {} steps on {} clouds ({} skipped) in {:.0} s; best epoch {} written to {}",
         report.step_losses.len(),
         train_set.len() - report.skipped,
@@ -167,8 +163,7 @@ pub fn run_train(args: &TrainArgs) -> Result<String, TrainCommandError> {
         started.elapsed().as_secs_f64(),
         report.best_epoch,
         args.out.display()
-    );
-    Ok(log)
+    ))
 }
 
 /// Runs `graspbed train`: this build has no learned model.

@@ -79,7 +79,7 @@ impl Config {
         if sizes.contains(&0) {
             return Err("every size in the config must be at least 1".into());
         }
-        if self.dim % self.heads != 0 {
+        if !self.dim.is_multiple_of(self.heads) {
             return Err(format!(
                 "dim {} is not a multiple of heads {}",
                 self.dim, self.heads
@@ -207,6 +207,9 @@ impl Block {
     }
 }
 
+/// One cloud of a batch: its patches, its points, and the indices of the points to score.
+pub type CloudRef<'a> = (&'a Patches, &'a [[f32; 3]], &'a [usize]);
+
 /// One batch in tensors: B clouds of S points (all with the same patch counts) and M
 /// (cloud, label) examples over them.
 pub struct Batch {
@@ -228,7 +231,7 @@ impl Batch {
     /// Builds the tensors. `clouds[b]` gives the patches and the S points to score (all clouds
     /// must share G, K and S); `examples` pairs a cloud index with a label channel.
     pub fn new(
-        clouds: &[(&Patches, &[[f32; 3]], &[usize])],
+        clouds: &[CloudRef],
         examples: &[(usize, usize)],
         rotation: &[f32],
     ) -> Result<Batch> {

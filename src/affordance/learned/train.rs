@@ -12,7 +12,7 @@ use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::network::{Batch, Config, Network, fresh, loss};
+use super::network::{Batch, CloudRef, Config, Network, fresh, loss};
 use super::prepare::{Patches, patches};
 use super::weights::{self, MODEL_NAME, WeightsError, WeightsInfo};
 use crate::affordance::metrics::{IouThresholds, MetricsReport, Sample, evaluate};
@@ -250,7 +250,7 @@ pub fn train(
                 ids.push(subset);
                 rotation.push(rng.random_range(0.0..std::f32::consts::TAU));
             }
-            let clouds: Vec<(&Patches, &[[f32; 3]], &[usize])> = chunk
+            let clouds: Vec<CloudRef> = chunk
                 .iter()
                 .zip(&ids)
                 .map(|(&ci, s)| (&cached[ci], usable[ci].points.as_slice(), s.as_slice()))
