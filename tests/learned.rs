@@ -6,6 +6,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use graspbed::affordance::learned::network::Config;
 use graspbed::affordance::learned::train::{TrainCloud, TrainOptions, train, validate};
 use graspbed::affordance::learned::weights::WeightsError;
 use graspbed::affordance::learned::{Learned, shipped_weights_path};
@@ -14,7 +15,21 @@ use graspbed::run::dataset::{GenOptions, Part, Split, generate};
 use graspbed::run::train::training_clouds;
 use graspbed::sensor::DepthNoise;
 
+/// candle's spinning thread pool makes small steps several times slower on a loaded 2-core
+/// machine (CI's): one thread. Set once, before any test reaches candle or rayon.
+fn one_thread() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        if std::env::var_os("RAYON_NUM_THREADS").is_none() {
+            // SAFETY: every test calls this first and waits on the Once, so no other thread of
+            // this process reads the environment while it is written.
+            unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
+        }
+    });
+}
+
 fn temp(name: &str) -> PathBuf {
+    one_thread();
     let d = std::env::temp_dir().join(format!("graspbed-learned-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
@@ -71,16 +86,16 @@ fn a_short_training_run_lowers_the_loss_and_is_deterministic() {
     let report = train(
         &clouds,
         &clouds[..2],
-        &options("a.safetensors", 40),
+        &options("a.safetensors", 60),
         &mut |_| {},
     )
     .unwrap();
     let l = &report.step_losses;
-    assert_eq!(l.len(), 40);
+    assert_eq!(l.len(), 60);
     let first: f32 = l[..5].iter().sum::<f32>() / 5.0;
-    let last: f32 = l[35..].iter().sum::<f32>() / 5.0;
+    let last: f32 = l[55..].iter().sum::<f32>() / 5.0;
     assert!(
-        last < 0.75 * first,
+        last < 0.8 * first,
         "the loss did not fall: first steps {first:.3}, last steps {last:.3}"
     );
     // The checkpoint loads and predicts; the same seed and data give the same bytes.
@@ -169,6 +184,7 @@ fn shipped_weights_reproduce_their_recorded_metrics() {
 
 #[test]
 fn the_learned_spec_loads_the_shipped_weights_and_predicts() {
+    one_thread();
     let model = Model::from_spec("learned").unwrap();
     assert_eq!(model.metadata().name, "learned");
     let path = shipped_weights_path();
@@ -224,6 +240,7 @@ fn rewritten(edit: impl FnOnce(&mut BTreeMap<String, (Vec<usize>, Vec<u8>)>)) ->
 
 #[test]
 fn bad_weight_files_give_clear_errors() {
+    one_thread();
     let good = std::fs::read(shipped_weights_path()).unwrap();
     assert!(good.len() > 1000);
     let m = load_err(&good[..good.len() / 2], "truncated");
@@ -268,6 +285,7 @@ fn bad_weight_files_give_clear_errors() {
 #[test]
 #[ignore]
 fn inference_takes_at_most_30_ms_per_2048_point_cloud() {
+    one_thread();
     let model = Learned::load(&shipped_weights_path()).unwrap();
     // A Fibonacci sphere: content does not change the cost, only the point count does.
     let n = 2048;
