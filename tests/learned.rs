@@ -6,7 +6,6 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use graspbed::affordance::learned::network::Config;
 use graspbed::affordance::learned::train::{TrainCloud, TrainOptions, train, validate};
 use graspbed::affordance::learned::weights::WeightsError;
 use graspbed::affordance::learned::{Learned, shipped_weights_path};
