@@ -128,7 +128,7 @@ pub enum Model {
 pub enum SpecError {
     /// Not a known form.
     #[error(
-        "`{0}` is not a model SPEC: use oracle, uniform, random, geometric, external:PROGRAM ARG..., http://HOST:PORT/PATH or onnx:PATH"
+        "`{0}` is not a model SPEC: use oracle, uniform, random, geometric, learned, learned:PATH, external:PROGRAM ARG..., http://HOST:PORT/PATH or onnx:PATH"
     )]
     Unknown(String),
     /// The model could not be started.
@@ -177,6 +177,10 @@ impl Model {
                  `--no-default-features`, or with `--features onnx`)"
                     .into(),
             )),
+            "learned" => super::learned::from_spec("learned", None),
+            s if s.starts_with("learned:") => {
+                super::learned::from_spec(s, Some(&s["learned:".len()..]))
+            }
             s => Err(SpecError::Unknown(s.to_string())),
         }
     }
