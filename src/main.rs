@@ -770,30 +770,15 @@ fn run(cli: Cli, text: &mut String) -> Result<()> {
                 );
                 return Ok(());
             }
-            let comparison = run::compare::Comparison::of(&part);
-            comparison.write_dir(&dir)?;
-            outln!(out, "{}", comparison.table());
-            outln!(
-                out,
-                "written: {}/compare.{{csv,json,md}}, task_success.png, success.png",
-                dir.display()
-            );
-            Ok(())
+            write_comparison(out, &run::compare::Comparison::of(&part), &dir)
         }
         Command::CompareMerge { shards, out: dir } => {
             let parts = run::compare::shard_files(&shards)?
                 .iter()
                 .map(|f| run::compare::read_part(f))
                 .collect::<Result<Vec<_>, _>>()?;
-            let comparison = run::compare::Comparison::of(&run::compare::merge_parts(&parts)?);
-            comparison.write_dir(&dir)?;
-            outln!(out, "{}", comparison.table());
-            outln!(
-                out,
-                "written: {}/compare.{{csv,json,md}}, task_success.png, success.png",
-                dir.display()
-            );
-            Ok(())
+            let merged = run::compare::merge_parts(&parts)?;
+            write_comparison(out, &run::compare::Comparison::of(&merged), &dir)
         }
         Command::Metrics {
             file,
@@ -938,6 +923,22 @@ fn run(cli: Cli, text: &mut String) -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// Writes a comparison's files into `dir` and prints its tables.
+fn write_comparison(
+    out: &mut String,
+    c: &run::compare::Comparison,
+    dir: &std::path::Path,
+) -> Result<()> {
+    c.write_dir(dir)?;
+    outln!(out, "{}", c.table());
+    outln!(
+        out,
+        "written: {}/compare.{{csv,json,md}}, task_success.png, success.png",
+        dir.display()
+    );
+    Ok(())
 }
 
 fn main() -> ExitCode {

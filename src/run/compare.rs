@@ -316,35 +316,15 @@ impl Comparison {
                 current = Some(&r.key.scenario);
                 let _ = writeln!(
                     out,
-                    "\n{}\n  {:<11} {:<22} {:>6} {:>19} {:>19} {:>8} {:>8} {:>9}  failures",
+                    "\n{}\n  {}",
                     r.key.scenario,
-                    "policy",
-                    "model",
-                    "trials",
-                    "success [95% CI]",
-                    "task [95% CI]",
-                    "aff.hit",
-                    "plan ms",
-                    "trial ms"
+                    super::report::TEXT_HEADER
                 );
             }
-            let m = &r.summary;
             let _ = writeln!(
                 out,
-                "  {:<11} {:<22} {:>6} {:>5.2} [{:.2}, {:.2}] {:>5.2} [{:.2}, {:.2}] {:>8.2} {:>8.1} {:>9.1}  {}",
-                r.key.policy,
-                r.key.model,
-                m.trials,
-                m.success_rate,
-                m.success_lo,
-                m.success_hi,
-                m.task_success_rate,
-                m.task_success_lo,
-                m.task_success_hi,
-                m.affordance_hit_rate,
-                m.mean_plan_ms,
-                m.mean_trial_ms,
-                super::report::failures(&m.failures)
+                "  {}",
+                super::report::text_row(&r.key.policy, &r.key.model, &r.summary)
             );
         }
         out
@@ -360,30 +340,18 @@ impl Comparison {
         for r in self.rows.iter().chain(&self.overall) {
             if current != Some(&r.key.scenario) {
                 current = Some(&r.key.scenario);
-                let _ = writeln!(
+                let _ = write!(
                     out,
-                    "\n## {}\n\n| policy | model | trials | success | 95% CI | task success | 95% CI | affordance hit | plan ms | trial ms | failures |\n|---|---|---:|---:|---|---:|---|---:|---:|---:|---|",
-                    r.key.scenario
+                    "\n## {}\n\n{}",
+                    r.key.scenario,
+                    super::report::MARKDOWN_HEADER
                 );
             }
-            let m = &r.summary;
-            let _ = writeln!(
-                out,
-                "| {} | {} | {} | {:.2} | [{:.2}, {:.2}] | {:.2} | [{:.2}, {:.2}] | {:.2} | {:.1} | {:.1} | {} |",
-                r.key.policy,
-                r.key.model,
-                m.trials,
-                m.success_rate,
-                m.success_lo,
-                m.success_hi,
-                m.task_success_rate,
-                m.task_success_lo,
-                m.task_success_hi,
-                m.affordance_hit_rate,
-                m.mean_plan_ms,
-                m.mean_trial_ms,
-                super::report::failures(&m.failures)
-            );
+            out.push_str(&super::report::markdown_row(
+                &r.key.policy,
+                &r.key.model,
+                &r.summary,
+            ));
         }
         out.push_str("\n![task success](task_success.png)\n\n![success](success.png)\n");
         out

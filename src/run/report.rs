@@ -98,39 +98,14 @@ impl RunReport {
     /// The summary table as text, one row per cell.
     pub fn table(&self) -> String {
         let mut out = String::new();
-        let _ = writeln!(
-            out,
-            "{:<24} {:<11} {:<22} {:>6} {:>17} {:>17} {:>8} {:>9} {:>9}  failures",
-            "scenario",
-            "policy",
-            "model",
-            "trials",
-            "success [95% CI]",
-            "task [95% CI]",
-            "aff.hit",
-            "plan ms",
-            "trial ms"
-        );
+        let _ = writeln!(out, "{:<24} {}", "scenario", TEXT_HEADER);
         for s in &self.scenarios {
             for c in &s.cells {
-                let m = &c.summary;
                 let _ = writeln!(
                     out,
-                    "{:<24} {:<11} {:<22} {:>6} {:>5.2} [{:.2},{:.2}] {:>5.2} [{:.2},{:.2}] {:>8.2} {:>9.1} {:>9.1}  {}",
+                    "{:<24} {}",
                     truncate(&s.name, 24),
-                    c.key.policy,
-                    truncate(&c.key.model, 22),
-                    m.trials,
-                    m.success_rate,
-                    m.success_lo,
-                    m.success_hi,
-                    m.task_success_rate,
-                    m.task_success_lo,
-                    m.task_success_hi,
-                    m.affordance_hit_rate,
-                    m.mean_plan_ms,
-                    m.mean_trial_ms,
-                    failures(&m.failures)
+                    text_row(&c.key.policy, &c.key.model, &c.summary)
                 );
             }
             if s.judged {
@@ -155,28 +130,9 @@ impl RunReport {
                 "Instruction: \"{}\" (affordance `{}`), gripper `{}`.\n",
                 s.instruction, s.affordance, s.gripper
             );
-            out.push_str(
-                "| policy | model | trials | success | 95% CI | task success | 95% CI | affordance hit | plan ms | trial ms | failures |\n|---|---|---:|---:|---|---:|---|---:|---:|---:|---|\n",
-            );
+            out.push_str(MARKDOWN_HEADER);
             for c in &s.cells {
-                let m = &c.summary;
-                let _ = writeln!(
-                    out,
-                    "| {} | {} | {} | {:.2} | [{:.2}, {:.2}] | {:.2} | [{:.2}, {:.2}] | {:.2} | {:.1} | {:.1} | {} |",
-                    c.key.policy,
-                    c.key.model,
-                    m.trials,
-                    m.success_rate,
-                    m.success_lo,
-                    m.success_hi,
-                    m.task_success_rate,
-                    m.task_success_lo,
-                    m.task_success_hi,
-                    m.affordance_hit_rate,
-                    m.mean_plan_ms,
-                    m.mean_trial_ms,
-                    failures(&m.failures)
-                );
+                out.push_str(&markdown_row(&c.key.policy, &c.key.model, &c.summary));
             }
             if s.judged {
                 if s.passed() {
@@ -253,6 +209,52 @@ fn self_summary(s: &ScenarioReport) -> String {
         })
         .collect::<Vec<_>>()
         .join("\n")
+}
+
+/// The columns of the text tables after the scenario.
+pub const TEXT_HEADER: &str = "policy      model                  trials    success [95% CI]       task [95% CI]  aff.hit  plan ms  trial ms  failures";
+
+/// One cell's row of the text tables (after the scenario).
+pub fn text_row(policy: &str, model: &str, m: &super::runner::CellSummary) -> String {
+    format!(
+        "{:<11} {:<22} {:>6} {:>5.2} [{:.2}, {:.2}] {:>5.2} [{:.2}, {:.2}] {:>8.2} {:>8.1} {:>9.1}  {}",
+        policy,
+        truncate(model, 22),
+        m.trials,
+        m.success_rate,
+        m.success_lo,
+        m.success_hi,
+        m.task_success_rate,
+        m.task_success_lo,
+        m.task_success_hi,
+        m.affordance_hit_rate,
+        m.mean_plan_ms,
+        m.mean_trial_ms,
+        failures(&m.failures)
+    )
+}
+
+/// The header of the Markdown tables.
+pub const MARKDOWN_HEADER: &str = "| policy | model | trials | success | 95% CI | task success | 95% CI | affordance hit | plan ms | trial ms | failures |\n|---|---|---:|---:|---|---:|---|---:|---:|---:|---|\n";
+
+/// One cell's row of the Markdown tables, with its line end.
+pub fn markdown_row(policy: &str, model: &str, m: &super::runner::CellSummary) -> String {
+    format!(
+        "| {} | {} | {} | {:.2} | [{:.2}, {:.2}] | {:.2} | [{:.2}, {:.2}] | {:.2} | {:.1} | {:.1} | {} |\n",
+        policy,
+        model,
+        m.trials,
+        m.success_rate,
+        m.success_lo,
+        m.success_hi,
+        m.task_success_rate,
+        m.task_success_lo,
+        m.task_success_hi,
+        m.affordance_hit_rate,
+        m.mean_plan_ms,
+        m.mean_trial_ms,
+        failures(&m.failures)
+    )
 }
 
 /// `Cause xN, ...` or `-`.
