@@ -8,7 +8,7 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::math::Vector;
 
-use super::{GraspPolicy, Observation, PlannedGrasp, PolicyError, check, grasp_at};
+use super::{GraspPolicy, Observation, PlannedGrasp, PolicyError, grasp_at};
 use crate::grasp::geometry::GripperGeometry;
 
 /// Settings of the antipodal sampler.
@@ -99,13 +99,12 @@ impl GraspPolicy for Antipodal {
         self.options.score_threshold.is_some()
     }
 
-    fn propose(
+    fn plan(
         &self,
         observation: &Observation,
         gripper: &GripperGeometry,
         rng: &mut ChaCha8Rng,
     ) -> Result<Vec<PlannedGrasp>, PolicyError> {
-        check(observation)?;
         let o = &self.options;
         let scores = match (o.score_threshold, observation.scores) {
             (Some(_), None) => return Err(PolicyError::NeedsScores(self.name())),

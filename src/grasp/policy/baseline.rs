@@ -4,7 +4,7 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::math::Vector;
 
-use super::{GraspPolicy, Observation, PlannedGrasp, PolicyError, check, grasp_at};
+use super::{GraspPolicy, Observation, PlannedGrasp, PolicyError, grasp_at};
 use crate::grasp::geometry::GripperGeometry;
 
 /// Top-down at the centroid of the observed points, closing across the cloud's narrower
@@ -16,17 +16,13 @@ impl GraspPolicy for Centroid {
         "centroid"
     }
 
-    fn propose(
+    fn plan(
         &self,
         observation: &Observation,
         gripper: &GripperGeometry,
         _rng: &mut ChaCha8Rng,
     ) -> Result<Vec<PlannedGrasp>, PolicyError> {
-        check(observation)?;
         let points = observation.points;
-        if points.is_empty() {
-            return Ok(Vec::new());
-        }
         let n = points.len() as f32;
         let c = points.iter().map(|p| Vector::from(*p)).sum::<Vector>() / n;
         // The horizontal covariance's minor axis is the direction the cloud is thinnest in.
@@ -59,17 +55,13 @@ impl GraspPolicy for RandomGrasp {
         "random"
     }
 
-    fn propose(
+    fn plan(
         &self,
         observation: &Observation,
         gripper: &GripperGeometry,
         rng: &mut ChaCha8Rng,
     ) -> Result<Vec<PlannedGrasp>, PolicyError> {
-        check(observation)?;
         let points = observation.points;
-        if points.is_empty() {
-            return Ok(Vec::new());
-        }
         let p = Vector::from(points[rng.random_range(0..points.len())]);
         let approach = loop {
             let v = Vector::new(

@@ -79,8 +79,23 @@ pub trait GraspPolicy: Send + Sync {
         false
     }
 
-    /// Ranked grasps, best first; empty when it finds none.
+    /// Ranked grasps, best first; empty when it finds none. The observation is checked
+    /// first (as many normals and scores as points, all finite); an empty cloud has no grasp.
     fn propose(
+        &self,
+        observation: &Observation,
+        gripper: &GripperGeometry,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Vec<PlannedGrasp>, PolicyError> {
+        check(observation)?;
+        if observation.points.is_empty() {
+            return Ok(Vec::new());
+        }
+        self.plan(observation, gripper, rng)
+    }
+
+    /// The policy proper, on a checked, non-empty observation.
+    fn plan(
         &self,
         observation: &Observation,
         gripper: &GripperGeometry,
