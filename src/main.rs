@@ -172,8 +172,8 @@ enum Command {
     /// Run an affordance model over a generated dataset and score it with the benchmark's
     /// metrics (PAVLM's table: full shape and partial; mAP, AUC, aIoU, MSE x100).
     EvalAffordance {
-        /// Model SPEC: oracle, uniform, random, geometric, external:PROGRAM ARG...,
-        /// http://HOST:PORT/PATH or onnx:PATH (docs/model-protocol.md).
+        /// Model SPEC: oracle, uniform, random, geometric, learned, learned:PATH,
+        /// external:PROGRAM ARG..., http://HOST:PORT/PATH or onnx:PATH (docs/model-protocol.md).
         #[arg(long)]
         model: String,
         /// A `graspbed gen` folder.
