@@ -338,6 +338,9 @@ enum BenchCommand {
         /// Threads of the parallel run.
         #[arg(long, default_value_t = 2)]
         threads: usize,
+        /// Look with only the scenario's first N cameras (default: all of them).
+        #[arg(long)]
+        views: Option<usize>,
         /// Print as JSON.
         #[arg(long)]
         json: bool,
@@ -852,13 +855,14 @@ fn run(cli: Cli, text: &mut String) -> Result<()> {
                     scenario,
                     trials,
                     threads,
+                    views,
                     json,
                 },
         } => {
-            if trials == 0 || threads == 0 {
-                bail!("--trials and --threads must be at least 1");
+            if trials == 0 || threads == 0 || views == Some(0) {
+                bail!("--trials, --threads and --views must be at least 1");
             }
-            let b = run::bench::bench_loop(&scenario, trials, threads)?;
+            let b = run::bench::bench_loop(&scenario, trials, threads, views)?;
             if json {
                 outln!(out, "{}", serde_json::to_string_pretty(&b)?);
             } else {

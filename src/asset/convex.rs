@@ -31,6 +31,11 @@ pub struct DecompositionParams {
     /// Use the single convex hull of the mesh instead (exact for convex objects, and faster).
     #[serde(default)]
     pub single_hull: bool,
+    /// How far (m) the simplified hulls may cut inside the exact ones (0: exact hulls). The
+    /// exact hulls of a curved mesh carry 40-400 vertices each and every support-point query
+    /// of the narrow phase scans them all; see [`simplify_hull`].
+    #[serde(default = "default_hull_tolerance")]
+    pub hull_tolerance: f32,
 }
 
 fn default_resolution() -> u32 {
@@ -42,6 +47,9 @@ fn default_concavity() -> f32 {
 fn default_max_hulls() -> u32 {
     32
 }
+fn default_hull_tolerance() -> f32 {
+    1e-3
+}
 
 impl Default for DecompositionParams {
     fn default() -> Self {
@@ -50,6 +58,7 @@ impl Default for DecompositionParams {
             concavity: default_concavity(),
             max_hulls: default_max_hulls(),
             single_hull: false,
+            hull_tolerance: default_hull_tolerance(),
         }
     }
 }
@@ -61,7 +70,7 @@ pub struct ConvexParts {
     pub hulls: Vec<(Vec<Vector>, Vec<[u32; 3]>)>,
 }
 
-const CACHE_MAGIC: &[u8; 8] = b"GBHULL01";
+const CACHE_MAGIC: &[u8; 8] = b"GBHULL02";
 
 impl ConvexParts {
     /// Decomposes `mesh`, or reads the result from `cache_dir` when the same mesh and
@@ -114,8 +123,11 @@ fn compute(mesh: &TriangleMesh, params: &DecompositionParams) -> ConvexParts {
         triangles: hull.1.clone(),
     };
     let (volume, hull_volume) = (mesh.stats().volume as f64, hull_mesh.stats().volume as f64);
+    let tolerance = params.hull_tolerance;
     if params.single_hull || (hull_volume > 0.0 && volume >= CONVEX_VOLUME_RATIO * hull_volume) {
-        return ConvexParts { hulls: vec![hull] };
+        return ConvexParts {
+            hulls: vec![simplify_hull(hull, tolerance)],
+        };
     }
     let vhacd_params = VHACDParameters {
         resolution: params.resolution,
@@ -124,8 +136,96 @@ fn compute(mesh: &TriangleMesh, params: &DecompositionParams) -> ConvexParts {
         ..VHACDParameters::default()
     };
     let decomposition = VHACD::decompose(&vhacd_params, &mesh.vertices, &mesh.triangles, true);
-    let hulls = decomposition.compute_exact_convex_hulls(&mesh.vertices, &mesh.triangles);
+    let hulls = decomposition
+        .compute_exact_convex_hulls(&mesh.vertices, &mesh.triangles)
+        .into_iter()
+        .map(|h| simplify_hull(h, tolerance))
+        .collect();
     ConvexParts { hulls }
+}
+
+/// Simplifies `hull` to the fewest vertices it can find that leave none of its vertices
+/// more than `tolerance` (m) outside (0: keep the exact hull). Greedy, like quickhull: start
+/// from the extreme vertices along the axes and keep adding the vertex that lies farthest
+/// outside the current hull. The result lies inside the exact hull.
+pub fn simplify_hull(
+    hull: (Vec<Vector>, Vec<[u32; 3]>),
+    tolerance: f32,
+) -> (Vec<Vector>, Vec<[u32; 3]>) {
+    let vertices = &hull.0;
+    if tolerance <= 0.0 || vertices.len() <= 8 {
+        return hull;
+    }
+    let mut chosen: Vec<usize> = Vec::new();
+    for axis in 0..3 {
+        let key = |i: &usize| vertices[*i][axis];
+        let by = |a: &usize, b: &usize| key(a).total_cmp(&key(b));
+        for i in [
+            (0..vertices.len()).min_by(by),
+            (0..vertices.len()).max_by(by),
+        ]
+        .into_iter()
+        .flatten()
+        {
+            if !chosen.contains(&i) {
+                chosen.push(i);
+            }
+        }
+    }
+    while chosen.len() < vertices.len() {
+        let subset: Vec<Vector> = chosen.iter().map(|&i| vertices[i]).collect();
+        let simplified = parry3d::transformation::convex_hull(&subset);
+        let (worst, distance) = farthest_outside(&simplified, vertices);
+        if distance <= tolerance {
+            return simplified;
+        }
+        if chosen.contains(&worst) {
+            break;
+        }
+        chosen.push(worst);
+    }
+    hull
+}
+
+/// The point of `points` farthest outside the convex `hull` and its distance, by the planes
+/// of the hull's faces (a lower bound of the Euclidean distance, exact where a face is the
+/// nearest feature); an infinite distance for a hull without volume.
+fn farthest_outside(hull: &(Vec<Vector>, Vec<[u32; 3]>), points: &[Vector]) -> (usize, f32) {
+    let (vertices, triangles) = hull;
+    if vertices.is_empty() {
+        return (0, f32::INFINITY);
+    }
+    let centre = vertices.iter().copied().sum::<Vector>() / vertices.len() as f32;
+    let planes: Vec<(Vector, Vector)> = triangles
+        .iter()
+        .filter_map(|t| {
+            let [a, b, c] = t.map(|k| vertices[k as usize]);
+            let n = (b - a).cross(c - a).try_normalize()?;
+            // Outward: away from the centre.
+            Some((a, if n.dot(centre - a) > 0.0 { -n } else { n }))
+        })
+        .collect();
+    let inradius = planes
+        .iter()
+        .map(|(a, n)| n.dot(*a - centre))
+        .fold(f32::INFINITY, f32::min);
+    if planes.len() < 4 || inradius <= 0.0 {
+        // Flat so far: the first point off the plane is as good as any.
+        return (points.len().saturating_sub(1), f32::INFINITY);
+    }
+    points
+        .iter()
+        .map(|p| {
+            planes
+                .iter()
+                .map(|(a, n)| n.dot(*p - *a))
+                .fold(0f32, f32::max)
+        })
+        .enumerate()
+        .fold(
+            (0, 0f32),
+            |best, (i, d)| if d > best.1 { (i, d) } else { best },
+        )
 }
 
 /// SHA-256 over the mesh bytes and the parameters: any change to either gives a new entry.
@@ -146,6 +246,7 @@ fn cache_key(mesh: &TriangleMesh, params: &DecompositionParams) -> String {
     h.update(params.concavity.to_le_bytes());
     h.update(params.max_hulls.to_le_bytes());
     h.update([params.single_hull as u8]);
+    h.update(params.hull_tolerance.to_le_bytes());
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
 
@@ -286,5 +387,72 @@ mod tests {
         let mut moved = mesh.clone();
         moved.vertices[0].x += 1e-4;
         assert_ne!(k, cache_key(&moved, &p));
+    }
+
+    /// The outward face planes of a hull, for an independent inside test.
+    fn contains(hull: &(Vec<Vector>, Vec<[u32; 3]>), p: Vector) -> bool {
+        let centre = hull.0.iter().copied().sum::<Vector>() / hull.0.len() as f32;
+        hull.1.iter().all(|t| {
+            let [a, b, c] = t.map(|k| hull.0[k as usize]);
+            let Some(n) = (b - a).cross(c - a).try_normalize() else {
+                return true;
+            };
+            let n = if n.dot(centre - a) > 0.0 { -n } else { n };
+            n.dot(p - a) <= 1e-6
+        })
+    }
+
+    #[test]
+    fn simplified_hulls_cut_at_most_the_tolerance_inside() {
+        let (r, h, tolerance) = (0.025f32, 0.08f32, 1e-3f32);
+        let mesh = TriangleMesh::cylinder(r, h, 128);
+        let exact = parry3d::transformation::convex_hull(&mesh.vertices);
+        let simplified = simplify_hull(exact.clone(), tolerance);
+        // A 1 mm chord sagitta on a 25 mm circle needs 12 sides per rim: far fewer than 128.
+        assert!(simplified.0.len() < 48, "{} vertices", simplified.0.len());
+        assert!(simplified.0.iter().all(|v| exact.0.contains(v)));
+        // The cylinder shrunk by the tolerance lies inside the simplified hull...
+        for k in 0..360 {
+            let a = (k as f32).to_radians();
+            for z in [0.001 - h / 2.0, 0.0, h / 2.0 - 0.001] {
+                let p = Vector::new(a.cos(), a.sin(), 0.0) * (r - tolerance - 1e-5) + Vector::Z * z;
+                assert!(contains(&simplified, p), "{p:?} is cut away");
+            }
+        }
+        // ...but the simplification really cut: some exact vertex lies outside.
+        let cut = exact.0.iter().any(|&v| !contains(&simplified, v));
+        assert!(cut);
+        assert_eq!(
+            simplify_hull(exact.clone(), 0.0),
+            exact,
+            "0 keeps the exact hull"
+        );
+    }
+
+    #[test]
+    fn simplifying_a_thin_blade_keeps_both_faces() {
+        // An elliptic blade 10 cm x 3 cm, 2 mm thick: a subset on one face would be flat.
+        let mut points = Vec::new();
+        for k in 0..200 {
+            let a = k as f32 / 200.0 * std::f32::consts::TAU;
+            for z in [-0.001f32, 0.001] {
+                points.push(Vector::new(0.05 * a.cos(), 0.015 * a.sin(), z));
+            }
+        }
+        let exact = parry3d::transformation::convex_hull(&points);
+        let simplified = simplify_hull(exact.clone(), 1e-3);
+        let volume = |h: &(Vec<Vector>, Vec<[u32; 3]>)| {
+            TriangleMesh {
+                vertices: h.0.clone(),
+                triangles: h.1.clone(),
+            }
+            .stats()
+            .volume
+        };
+        assert!(simplified.0.len() < exact.0.len() / 4);
+        assert!(volume(&simplified) > 0.9 * volume(&exact));
+        let zs = simplified.0.iter().map(|v| v.z);
+        assert_eq!(zs.clone().fold(f32::MAX, f32::min), -0.001);
+        assert_eq!(zs.fold(f32::MIN, f32::max), 0.001);
     }
 }

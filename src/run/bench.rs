@@ -187,15 +187,20 @@ pub struct LoopBench {
 }
 
 /// Times `trials` trials of `scenario` (its own policy and model) on one thread, then on
-/// `threads` threads.
+/// `threads` threads; `views` keeps only the scenario's first cameras.
 pub fn bench_loop(
     scenario: &std::path::Path,
     trials: usize,
     threads: usize,
+    views: Option<usize>,
 ) -> anyhow::Result<LoopBench> {
     use super::episode::{ScenarioAssets, run_episode};
     use super::runner::{Cell, ModelPool};
-    let assets = ScenarioAssets::load(super::scenario::Scenario::load(scenario)?)?;
+    let mut scenario = super::scenario::Scenario::load(scenario)?;
+    if let Some(n) = views {
+        scenario.cameras.truncate(n.max(1));
+    }
+    let assets = ScenarioAssets::load(scenario)?;
     let s = &assets.scenario;
     let cell = Cell::new(
         s,

@@ -77,140 +77,308 @@ pub fn sample_indices(
 }
 
 /// Farthest-point sampling from `start`: each next point is the one farthest from those
-/// already chosen. O(n·m), on coordinate arrays laid out so the inner loop vectorises (it is
-/// the cost of a dataset view); ties go to the lowest index, so the result is deterministic.
+/// already chosen; ties go to the lowest index, so the result is deterministic.
+///
+/// The points are cut into blocks of [`FPS_BLOCK`] consecutive points (pixels of a view are
+/// neighbours in space) with their bounding boxes and their largest distance to the chosen
+/// set. A new centre farther from a block's box than that largest distance changes none of
+/// its points, so the block is skipped; late in the sampling, when the distances are small,
+/// almost every block is. The points that are visited see exactly the operations of the plain
+/// O(n·m) algorithm ([`farthest_point_indices_plain`], kept as the tests' reference), so the
+/// result is bit-identical to it.
 fn farthest_point_indices(points: &[[f32; 3]], n: usize, start: usize) -> Vec<usize> {
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2 (checked just above).
         return unsafe { farthest_point_indices_avx2(points, n, start) };
     }
-    farthest_point_indices_portable(points, n, start)
+    farthest_point_indices_blocked(points, n, start, update_block_portable)
 }
 
-/// The same algorithm with explicit AVX2 vectors: eight lanes of distances, running maxima
-/// and their indices, reduced exactly as the portable version does (the same IEEE operations
-/// in the same order, no fused multiply-add), so the result is bit-identical.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn farthest_point_indices_avx2(points: &[[f32; 3]], n: usize, start: usize) -> Vec<usize> {
-    use std::arch::x86_64::*;
-    let xs: Vec<f32> = points.iter().map(|p| p[0]).collect();
-    let ys: Vec<f32> = points.iter().map(|p| p[1]).collect();
-    let zs: Vec<f32> = points.iter().map(|p| p[2]).collect();
+/// Points per block of the pruned farthest-point search: eight vectors of eight lanes.
+const FPS_BLOCK: usize = 64;
+
+/// Coordinates laid out as three arrays, so the distance loop vectorises.
+struct Coords {
+    xs: Vec<f32>,
+    ys: Vec<f32>,
+    zs: Vec<f32>,
+}
+
+impl Coords {
+    fn new(points: &[[f32; 3]]) -> Self {
+        Coords {
+            xs: points.iter().map(|p| p[0]).collect(),
+            ys: points.iter().map(|p| p[1]).collect(),
+            zs: points.iter().map(|p| p[2]).collect(),
+        }
+    }
+}
+
+/// Lowers `nearest[i]` to the squared distance from centre `c` for the points of `range`
+/// and returns their largest `nearest` with its lowest index.
+type BlockUpdate = fn(&Coords, &mut [f32], std::ops::Range<usize>, [f32; 3]) -> (f32, u32);
+
+/// The farthest-point search over blocks, with `update` doing the per-point work.
+#[inline(always)]
+fn farthest_point_indices_blocked(
+    points: &[[f32; 3]],
+    n: usize,
+    start: usize,
+    update: BlockUpdate,
+) -> Vec<usize> {
+    // The search runs on the points reordered into compact blocks; inside a block the points
+    // keep their original order, so a block's lowest position holding a tie is also its
+    // lowest original index.
+    let order = compact_block_order(points);
+    let reordered: Vec<[f32; 3]> = order.iter().map(|&i| points[i as usize]).collect();
+    let coords = Coords::new(&reordered);
     let m = points.len();
-    let full = m / 8 * 8;
+    let ranges: Vec<std::ops::Range<usize>> = (0..m)
+        .step_by(FPS_BLOCK)
+        .map(|b| b..(b + FPS_BLOCK).min(m))
+        .collect();
+    let boxes: Vec<([f32; 3], [f32; 3])> = ranges
+        .iter()
+        .map(|r| {
+            reordered[r.clone()].iter().fold(
+                ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]),
+                |(lo, hi), p| {
+                    (
+                        [lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])],
+                        [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])],
+                    )
+                },
+            )
+        })
+        .collect();
     let mut nearest = vec![f32::INFINITY; m];
+    // Every block's largest distance to the chosen set, and the lowest original index
+    // holding it.
+    let mut block_best: Vec<(f32, u32)> = ranges
+        .iter()
+        .map(|r| (f32::INFINITY, order[r.start]))
+        .collect();
     let mut out = Vec::with_capacity(n);
     let mut current = start;
     for _ in 0..n {
         out.push(current);
-        let (cx, cy, cz) = (xs[current], ys[current], zs[current]);
-        let mut best = (f32::NEG_INFINITY, u32::MAX);
-        // SAFETY: every load and store stays below `full`, a multiple of 8 within the
-        // vectors' length; AVX2 is enabled for this function.
-        unsafe {
-            let (vx, vy, vz) = (_mm256_set1_ps(cx), _mm256_set1_ps(cy), _mm256_set1_ps(cz));
-            let mut lanes = _mm256_set1_ps(f32::NEG_INFINITY);
-            let mut lane_index = _mm256_setzero_si256();
-            let mut index = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-            let eight = _mm256_set1_epi32(8);
-            for base in (0..full).step_by(8) {
-                let dx = _mm256_sub_ps(_mm256_loadu_ps(xs.as_ptr().add(base)), vx);
-                let dy = _mm256_sub_ps(_mm256_loadu_ps(ys.as_ptr().add(base)), vy);
-                let dz = _mm256_sub_ps(_mm256_loadu_ps(zs.as_ptr().add(base)), vz);
-                let dist = _mm256_add_ps(
-                    _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
-                    _mm256_mul_ps(dz, dz),
-                );
-                // min_ps(a, b) = a < b ? a : b, the portable `if dist < d { dist } else { d }`.
-                let d = _mm256_min_ps(dist, _mm256_loadu_ps(nearest.as_ptr().add(base)));
-                _mm256_storeu_ps(nearest.as_mut_ptr().add(base), d);
-                let better = _mm256_cmp_ps::<_CMP_GT_OQ>(d, lanes);
-                lanes = _mm256_blendv_ps(lanes, d, better);
-                lane_index = _mm256_blendv_epi8(lane_index, index, _mm256_castps_si256(better));
-                index = _mm256_add_epi32(index, eight);
+        let c = points[current];
+        for ((range, (lo, hi)), best) in ranges.iter().zip(&boxes).zip(&mut block_best) {
+            // The squared distance from `c` to the box bounds every point's from below; the
+            // factor covers the rounding of both distances (a few ulp each), so a skipped
+            // block really has no point whose distance would have dropped.
+            let gap = |k: usize| (lo[k] - c[k]).max(c[k] - hi[k]).max(0.0);
+            let (gx, gy, gz) = (gap(0), gap(1), gap(2));
+            let box_distance = gx * gx + gy * gy + gz * gz;
+            if box_distance * (1.0 - 1e-5) > best.0 {
+                continue;
             }
-            let (mut lv, mut li) = ([0f32; 8], [0u32; 8]);
-            _mm256_storeu_ps(lv.as_mut_ptr(), lanes);
-            _mm256_storeu_si256(li.as_mut_ptr() as *mut __m256i, lane_index);
-            for l in 0..8 {
-                if lv[l] > best.0 || (lv[l] == best.0 && li[l] < best.1) {
-                    best = (lv[l], li[l]);
-                }
+            let (distance, position) = update(&coords, &mut nearest, range.clone(), c);
+            *best = (distance, order[position as usize]);
+        }
+        // The largest distance over the blocks, ties to the lowest original index.
+        let mut global = (f32::NEG_INFINITY, u32::MAX);
+        for &b in &block_best {
+            if b.0 > global.0 || (b.0 == global.0 && b.1 < global.1) {
+                global = b;
             }
         }
-        current = scan_tail([&xs, &ys, &zs], &mut nearest, full, [cx, cy, cz], best);
+        current = global.1 as usize;
     }
     out
 }
 
-/// The points past the last full group of eight, one by one, continuing the running best
-/// (distance, index) of the lanes; returns the index of the farthest point.
-fn scan_tail(
-    coords: [&[f32]; 3],
+/// A permutation of the points (new position -> original index) that groups them into
+/// spatially compact runs of [`FPS_BLOCK`]: sorted along a Morton curve over their bounding
+/// box, cut into blocks, each block back in original order.
+fn compact_block_order(points: &[[f32; 3]]) -> Vec<u32> {
+    let (lo, hi) = points.iter().fold(
+        ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]),
+        |(lo, hi), p| {
+            (
+                [lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])],
+                [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])],
+            )
+        },
+    );
+    let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0f32, f32::max);
+    let scale = if extent > 0.0 { 1023.0 / extent } else { 0.0 };
+    // Ten bits per axis, interleaved.
+    let spread = |v: u32| -> u64 {
+        let mut out = 0u64;
+        for bit in 0..10 {
+            out |= u64::from((v >> bit) & 1) << (3 * bit);
+        }
+        out
+    };
+    let code = |p: &[f32; 3]| -> u64 {
+        let q = |k: usize| (((p[k] - lo[k]) * scale) as u32).min(1023);
+        spread(q(0)) | (spread(q(1)) << 1) | (spread(q(2)) << 2)
+    };
+    let mut keyed: Vec<(u64, u32)> = points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (code(p), i as u32))
+        .collect();
+    keyed.sort_unstable();
+    let mut order: Vec<u32> = keyed.into_iter().map(|(_, i)| i).collect();
+    for block in order.chunks_mut(FPS_BLOCK) {
+        block.sort_unstable();
+    }
+    order
+}
+
+/// [`BlockUpdate`] in plain Rust: eight independent running maxima, a reduction the compiler
+/// can vectorise without reordering float operations, then the scalar tail.
+fn update_block_portable(
+    coords: &Coords,
     nearest: &mut [f32],
-    from: usize,
+    range: std::ops::Range<usize>,
+    c: [f32; 3],
+) -> (f32, u32) {
+    let full = range.start + (range.len() / 8) * 8;
+    let mut lanes = [f32::NEG_INFINITY; 8];
+    let mut lane_index = [0u32; 8];
+    for base in (range.start..full).step_by(8) {
+        for l in 0..8 {
+            let i = base + l;
+            let (dx, dy, dz) = (
+                coords.xs[i] - c[0],
+                coords.ys[i] - c[1],
+                coords.zs[i] - c[2],
+            );
+            let dist = dx * dx + dy * dy + dz * dz;
+            nearest[i] = if dist < nearest[i] { dist } else { nearest[i] };
+            // Strictly greater: within a lane the first (lowest) index of a tie stays.
+            let better = nearest[i] > lanes[l];
+            lanes[l] = if better { nearest[i] } else { lanes[l] };
+            lane_index[l] = if better { i as u32 } else { lane_index[l] };
+        }
+    }
+    let best = reduce_lanes(lanes, lane_index);
+    scan_tail(coords, nearest, full..range.end, c, best)
+}
+
+/// [`BlockUpdate`] with explicit AVX2 vectors, the same IEEE operations in the same order as
+/// [`update_block_portable`] (no fused multiply-add), so the results are bit-identical.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn update_block_avx2(
+    coords: &Coords,
+    nearest: &mut [f32],
+    range: std::ops::Range<usize>,
+    c: [f32; 3],
+) -> (f32, u32) {
+    use std::arch::x86_64::*;
+    let full = range.start + (range.len() / 8) * 8;
+    assert!(full <= nearest.len() && full <= coords.xs.len());
+    assert!(coords.ys.len() == coords.xs.len() && coords.zs.len() == coords.xs.len());
+    let (vx, vy, vz) = (
+        _mm256_set1_ps(c[0]),
+        _mm256_set1_ps(c[1]),
+        _mm256_set1_ps(c[2]),
+    );
+    let mut lanes = _mm256_set1_ps(f32::NEG_INFINITY);
+    let mut lane_index = _mm256_setzero_si256();
+    let mut index = _mm256_add_epi32(
+        _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
+        _mm256_set1_epi32(range.start as i32),
+    );
+    let eight = _mm256_set1_epi32(8);
+    for base in (range.start..full).step_by(8) {
+        // SAFETY: base + 8 <= full, within every array (asserted above).
+        unsafe {
+            let dx = _mm256_sub_ps(_mm256_loadu_ps(coords.xs.as_ptr().add(base)), vx);
+            let dy = _mm256_sub_ps(_mm256_loadu_ps(coords.ys.as_ptr().add(base)), vy);
+            let dz = _mm256_sub_ps(_mm256_loadu_ps(coords.zs.as_ptr().add(base)), vz);
+            let dist = _mm256_add_ps(
+                _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+                _mm256_mul_ps(dz, dz),
+            );
+            // min_ps(a, b) = a < b ? a : b, the portable `if dist < d { dist } else { d }`.
+            let d = _mm256_min_ps(dist, _mm256_loadu_ps(nearest.as_ptr().add(base)));
+            _mm256_storeu_ps(nearest.as_mut_ptr().add(base), d);
+            let better = _mm256_cmp_ps::<_CMP_GT_OQ>(d, lanes);
+            lanes = _mm256_blendv_ps(lanes, d, better);
+            lane_index = _mm256_blendv_epi8(lane_index, index, _mm256_castps_si256(better));
+        }
+        index = _mm256_add_epi32(index, eight);
+    }
+    let (mut lv, mut li) = ([0f32; 8], [0u32; 8]);
+    // SAFETY: both arrays hold eight 32-bit values.
+    unsafe {
+        _mm256_storeu_ps(lv.as_mut_ptr(), lanes);
+        _mm256_storeu_si256(li.as_mut_ptr() as *mut __m256i, lane_index);
+    }
+    let best = reduce_lanes(lv, li);
+    scan_tail(coords, nearest, full..range.end, c, best)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn farthest_point_indices_avx2(points: &[[f32; 3]], n: usize, start: usize) -> Vec<usize> {
+    farthest_point_indices_blocked(points, n, start, |coords, nearest, range, c| {
+        // Closures inherit the enclosing function's target features (AVX2, checked by
+        // `farthest_point_indices` before it calls this function).
+        update_block_avx2(coords, nearest, range, c)
+    })
+}
+
+/// The largest of eight running maxima, ties to the lowest index.
+fn reduce_lanes(lanes: [f32; 8], lane_index: [u32; 8]) -> (f32, u32) {
+    let mut best = (f32::NEG_INFINITY, u32::MAX);
+    for l in 0..8 {
+        if lanes[l] > best.0 || (lanes[l] == best.0 && lane_index[l] < best.1) {
+            best = (lanes[l], lane_index[l]);
+        }
+    }
+    best
+}
+
+/// The points of `range` one by one, continuing the running best (distance, index) of the
+/// lanes before them.
+fn scan_tail(
+    coords: &Coords,
+    nearest: &mut [f32],
+    range: std::ops::Range<usize>,
     c: [f32; 3],
     mut best: (f32, u32),
-) -> usize {
-    let [xs, ys, zs] = coords;
-    for i in from..nearest.len() {
-        let (dx, dy, dz) = (xs[i] - c[0], ys[i] - c[1], zs[i] - c[2]);
+) -> (f32, u32) {
+    for i in range {
+        let (dx, dy, dz) = (
+            coords.xs[i] - c[0],
+            coords.ys[i] - c[1],
+            coords.zs[i] - c[2],
+        );
         let dist = dx * dx + dy * dy + dz * dz;
         nearest[i] = if dist < nearest[i] { dist } else { nearest[i] };
         if nearest[i] > best.0 {
             best = (nearest[i], i as u32);
         }
     }
-    best.1 as usize
+    best
 }
 
-fn farthest_point_indices_portable(points: &[[f32; 3]], n: usize, start: usize) -> Vec<usize> {
-    let xs: Vec<f32> = points.iter().map(|p| p[0]).collect();
-    let ys: Vec<f32> = points.iter().map(|p| p[1]).collect();
-    let zs: Vec<f32> = points.iter().map(|p| p[2]).collect();
+/// The plain O(n·m) farthest-point sampling, point by point: the reference the blocked
+/// search must reproduce bit for bit.
+#[cfg(test)]
+fn farthest_point_indices_plain(points: &[[f32; 3]], n: usize, start: usize) -> Vec<usize> {
+    let coords = Coords::new(points);
     let mut nearest = vec![f32::INFINITY; points.len()];
     let mut out = Vec::with_capacity(n);
     let mut current = start;
     for _ in 0..n {
         out.push(current);
-        let (cx, cy, cz) = (xs[current], ys[current], zs[current]);
-        // Eight independent running maxima: a reduction the compiler can vectorise without
-        // reordering float operations; then the first index holding the maximum (ties go to
-        // the lowest index).
-        let mut lanes = [f32::NEG_INFINITY; 8];
-        let mut lane_index = [0u32; 8];
-        for (chunk, (((d, x), y), z)) in nearest
-            .chunks_exact_mut(8)
-            .zip(xs.chunks_exact(8))
-            .zip(ys.chunks_exact(8))
-            .zip(zs.chunks_exact(8))
-            .enumerate()
-        {
-            let base = (chunk * 8) as u32;
-            for l in 0..8 {
-                let (dx, dy, dz) = (x[l] - cx, y[l] - cy, z[l] - cz);
-                let dist = dx * dx + dy * dy + dz * dz;
-                d[l] = if dist < d[l] { dist } else { d[l] };
-                // Strictly greater: within a lane the first (lowest) index of a tie stays.
-                let better = d[l] > lanes[l];
-                lanes[l] = if better { d[l] } else { lanes[l] };
-                lane_index[l] = if better {
-                    base + l as u32
-                } else {
-                    lane_index[l]
-                };
-            }
-        }
-        let mut best = (f32::NEG_INFINITY, u32::MAX);
-        for l in 0..8 {
-            if lanes[l] > best.0 || (lanes[l] == best.0 && lane_index[l] < best.1) {
-                best = (lanes[l], lane_index[l]);
-            }
-        }
-        let full = nearest.len() / 8 * 8;
-        current = scan_tail([&xs, &ys, &zs], &mut nearest, full, [cx, cy, cz], best);
+        let c = points[current];
+        let best = scan_tail(
+            &coords,
+            &mut nearest,
+            0..points.len(),
+            c,
+            (f32::NEG_INFINITY, 0),
+        );
+        current = best.1 as usize;
     }
     out
 }
@@ -371,19 +539,28 @@ mod tests {
     }
 
     #[test]
-    fn the_vector_and_portable_samplers_agree_bit_for_bit() {
+    fn the_blocked_samplers_reproduce_the_plain_algorithm_bit_for_bit() {
         let mut rng = ChaCha8Rng::seed_from_u64(11);
-        let pts: Vec<[f32; 3]> = (0..3001)
+        let random: Vec<[f32; 3]> = (0..3001)
             .map(|_| [rng.random(), rng.random(), rng.random::<f32>() * 0.1])
             .collect();
-        let portable = farthest_point_indices_portable(&pts, 300, 17);
-        assert_eq!(farthest_point_indices(&pts, 300, 17), portable);
-        // Duplicated points make ties: both must break them the same way.
-        let dup: Vec<[f32; 3]> = pts.iter().chain(pts.iter()).copied().collect();
-        assert_eq!(
-            farthest_point_indices(&dup, 200, 5),
-            farthest_point_indices_portable(&dup, 200, 5)
-        );
+        // A surface in raster order, like the pixels of a view: most blocks get pruned.
+        let raster: Vec<[f32; 3]> = (0..2003)
+            .map(|i| {
+                let (u, v) = ((i % 47) as f32 * 0.002, (i / 47) as f32 * 0.002);
+                [u, v, 0.3 + 0.05 * (u * 40.0).sin() * v]
+            })
+            .collect();
+        // Duplicated points make ties: every version must break them the same way.
+        let dup: Vec<[f32; 3]> = random.iter().chain(random.iter()).copied().collect();
+        for (pts, n, start) in [(&random, 300, 17), (&raster, 1500, 3), (&dup, 200, 5)] {
+            let plain = farthest_point_indices_plain(pts, n, start);
+            assert_eq!(farthest_point_indices(pts, n, start), plain);
+            assert_eq!(
+                farthest_point_indices_blocked(pts, n, start, update_block_portable),
+                plain
+            );
+        }
     }
 
     #[test]

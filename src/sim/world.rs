@@ -29,6 +29,11 @@ pub struct SimParams {
     pub gravity: f32,
     /// Friction coefficient of the table.
     pub table_friction: f32,
+    /// Continuous collision detection (rapier's sweeps of fast bodies). On by default: the
+    /// thin brim of a hat resting on the table sinks through it without (rapier counts a
+    /// body as fast when it moves half its thinnest part in a step). Off saves ~5 % of a
+    /// trial's physics when every object is thick.
+    pub continuous_collision: bool,
 }
 
 impl Default for SimParams {
@@ -40,6 +45,7 @@ impl Default for SimParams {
             contact_damping_ratio: 2.0,
             gravity: 9.81,
             table_friction: 0.8,
+            continuous_collision: true,
         }
     }
 }
@@ -123,6 +129,8 @@ impl WorldBuilder {
         // Recycled contacts keep points from earlier steps (up to 5 cm away by default):
         // contact read-out would report where the fingers were, not where they are.
         ip.contact_recycling = false;
+        // 0 substeps is rapier's global CCD switch.
+        ip.max_ccd_substeps = usize::from(p.continuous_collision);
         // Slop and prediction distances scale with the length unit: 1 m makes them large
         // next to 5 cm objects.
         ip.length_unit = 0.1;
