@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::repo;
+use common::{repo, temp_dir};
 use graspbed::asset::urdf::UrdfDocument;
 use graspbed::asset::{GripperAsset, ObjectAsset, TriangleMesh};
 
@@ -55,8 +55,7 @@ fn every_mesh_format_and_path_form_loads() {
 
 #[test]
 fn file_urls_resolve_to_absolute_paths() {
-    let dir = std::env::temp_dir().join(format!("graspbed-file-url-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp_dir("file-url");
     let mesh = repo("tests/fixtures/meshes/box_5cm.obj");
     let urdf = format!(
         r#"<robot name="f"><link name="palm"><collision><geometry><mesh filename="file://{}" scale="0.5 0.5 0.5"/></geometry></collision></link></robot>"#,

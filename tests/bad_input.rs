@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::repo;
+use common::{TempDir, repo, temp_dir};
 use graspbed::asset::{GripperAsset, ObjectAsset};
 
 /// Loads `path` as a gripper and returns the error message.
@@ -21,13 +21,8 @@ fn object_error(path: &str) -> String {
 }
 
 /// A gripper.toml beside a bare fixture URDF, written to a temporary folder.
-fn with_toml(urdf: &str, toml_body: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!(
-        "graspbed-bad-{}-{}",
-        std::process::id(),
-        urdf.replace('/', "_")
-    ));
-    std::fs::create_dir_all(&dir).unwrap();
+fn with_toml(urdf: &str, toml_body: &str) -> TempDir {
+    let dir = temp_dir("bad");
     let urdf_path = repo(urdf);
     std::fs::write(
         dir.join("gripper.toml"),

@@ -1,6 +1,10 @@
 //! The command line as a user runs it: real processes, real files, exit codes.
 
+mod common;
+
 use std::process::Command;
+
+use common::temp_dir;
 
 fn graspbed(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_graspbed"))
@@ -102,7 +106,7 @@ fn check_describes_grippers_and_meshes() {
 
 #[test]
 fn the_demo_runs_the_loop_and_writes_its_comparison() {
-    let dir = std::env::temp_dir().join(format!("graspbed-demo-{}", std::process::id()));
+    let dir = temp_dir("demo");
     let out = graspbed(&[
         "demo",
         "--trials",
@@ -151,5 +155,4 @@ fn the_demo_runs_the_loop_and_writes_its_comparison() {
         let img = image::open(dir.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
         assert!(img.width() >= 320 && img.height() >= 240, "{f}");
     }
-    std::fs::remove_dir_all(&dir).ok();
 }

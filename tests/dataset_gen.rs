@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Command;
 
-use common::{graspbed, temp};
+use common::{graspbed, temp_dir};
 
 /// Every file under `dir`, relative path -> bytes.
 fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
@@ -51,9 +51,9 @@ fn generate(out: &Path, threads: usize, extra: &[&str]) {
 
 #[test]
 fn datasets_are_identical_for_any_thread_count_and_sharding_and_resume() {
-    let one = temp("one");
+    let one = temp_dir("gen-one");
     generate(&one, 1, &[]);
-    let two = temp("two");
+    let two = temp_dir("gen-two");
     generate(&two, 2, &[]);
     let a = files(&one);
     assert_eq!(
@@ -76,10 +76,10 @@ fn datasets_are_identical_for_any_thread_count_and_sharding_and_resume() {
     assert!(!a.keys().any(|k| k.starts_with("samples/test/bowl_001/")));
 
     // Two shards, merged, give the same dataset.
-    let (s0, s1) = (temp("s0"), temp("s1"));
+    let (s0, s1) = (temp_dir("gen-s0"), temp_dir("gen-s1"));
     generate(&s0, 2, &["--shard", "0/2"]);
     generate(&s1, 2, &["--shard", "1/2"]);
-    let merged = temp("merged");
+    let merged = temp_dir("gen-merged");
     let o = graspbed(
         &[
             "gen-merge",
@@ -217,15 +217,11 @@ print("ok")
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
     let map = v["partial"]["mAP"].as_f64().unwrap();
     assert!(map > 0.0 && map < 1.0, "{map}");
-    for d in [one, two, s0, s1, merged] {
-        let _ = std::fs::remove_dir_all(d);
-    }
 }
 
 #[test]
 fn render_writes_every_format_and_refuses_bad_arguments() {
-    let dir = temp("render");
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp_dir("gen-render");
     for name in ["v.ply", "v.npz", "v.png", "v.depth.png"] {
         let out = dir.join(name);
         let o = graspbed(
@@ -305,5 +301,4 @@ fn render_writes_every_format_and_refuses_bad_arguments() {
         ],
         "no object folders",
     );
-    let _ = std::fs::remove_dir_all(dir);
 }

@@ -6,9 +6,12 @@
 //! wrong byte order, a transposed array or a misspelt key fails. The others need no Python:
 //! determinism, and errors that name the file.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::Path;
 use std::process::Command;
 
+use common::temp_dir;
 use graspbed::asset::label::{Affordance, Category};
 use graspbed::sensor::PointCloud;
 use graspbed::sensor::io::{
@@ -116,17 +119,6 @@ fn sample(s: &Shape, v: usize) -> NpzSample<'_> {
         intrinsics: intrinsics(v),
         camera_pose: camera_pose(v),
     }
-}
-
-/// A fresh folder under the system temp dir, unique to this process and call.
-fn temp_folder(tag: &str) -> PathBuf {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos())
-        .unwrap_or(0);
-    let dir = std::env::temp_dir().join(format!("graspbed-{tag}-{}-{nanos}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("create temp folder");
-    dir
 }
 
 /// The extra arrays of a single rendered view, one of each element type.
@@ -281,12 +273,12 @@ fn write_dataset(dir: &Path, shapes: &[Shape]) {
 
 #[test]
 fn python_with_numpy_loads_the_dataset() {
-    let dir = temp_folder("dataset-io");
+    let dir = temp_dir("dataset-io");
     let shapes = shapes();
     write_dataset(&dir, &shapes);
 
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/check_dataset.py");
-    let output = match Command::new("python3").arg(&script).arg(&dir).output() {
+    let output = match Command::new("python3").arg(&script).arg(&*dir).output() {
         Ok(o) => o,
         Err(e) => panic!(
             "cannot run python3 ({e}): this test needs Python 3 with numpy \
@@ -307,7 +299,6 @@ fn python_with_numpy_loads_the_dataset() {
         output.status
     );
     eprint!("{stdout}");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -336,7 +327,7 @@ fn encoding_twice_gives_identical_bytes() {
 
 #[test]
 fn written_files_hold_the_encoded_bytes() {
-    let dir = temp_folder("dataset-io-bytes");
+    let dir = temp_dir("dataset-io-bytes");
     let shapes = shapes();
     let path = dir.join("partial_test_data.pkl");
     write_partial_pkl(&path, &partial_records(&shapes)).unwrap();
@@ -356,12 +347,11 @@ fn written_files_hold_the_encoded_bytes() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     assert_eq!(names.len(), 2, "{names:?}");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn errors_name_the_file() {
-    let dir = temp_folder("dataset-io-errors");
+    let dir = temp_dir("dataset-io-errors");
     let shapes = shapes();
 
     // A missing folder: the IO error names the file.
@@ -421,7 +411,6 @@ fn errors_name_the_file() {
         err.to_string().contains("bad.npz") && err.to_string().contains("normals"),
         "{err}"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

@@ -3,9 +3,12 @@
 //! clear errors naming the file. No full training here: CI's budget allows a few steps only.
 #![cfg(feature = "learned")]
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use common::temp_dir;
 use graspbed::affordance::learned::train::{TrainCloud, TrainOptions, train, validate};
 use graspbed::affordance::learned::weights::WeightsError;
 use graspbed::affordance::learned::{Learned, shipped_weights_path};
@@ -25,14 +28,6 @@ fn one_thread() {
             unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
         }
     });
-}
-
-fn temp(name: &str) -> PathBuf {
-    one_thread();
-    let d = std::env::temp_dir().join(format!("graspbed-learned-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
 }
 
 fn repo(path: &str) -> PathBuf {
@@ -63,7 +58,8 @@ fn all_clouds(dir: &Path) -> Vec<TrainCloud> {
 
 #[test]
 fn a_short_training_run_lowers_the_loss_and_is_deterministic() {
-    let dir = temp("tiny");
+    one_thread();
+    let dir = temp_dir("learned-tiny");
     gen_set(
         &dir.join("data"),
         &["objects/mug_000", "objects/knife_000"],
@@ -143,7 +139,8 @@ const TOLERANCE: f64 = 0.01;
 
 #[test]
 fn shipped_weights_reproduce_their_recorded_metrics() {
-    let dir = temp("small");
+    one_thread();
+    let dir = temp_dir("learned-small");
     gen_set(&dir, &SMALL_SET, 3, 2048, 21);
     let model = Learned::load(&shipped_weights_path()).unwrap();
     let clouds = all_clouds(&dir);
@@ -195,7 +192,7 @@ fn the_learned_spec_loads_the_shipped_weights_and_predicts() {
 }
 
 fn load_err(bytes: &[u8], name: &str) -> String {
-    let dir = temp(name);
+    let dir = temp_dir(&format!("learned-{name}"));
     let path = dir.join(format!("{name}.safetensors"));
     std::fs::write(&path, bytes).unwrap();
     let err: WeightsError = match Learned::load(&path) {

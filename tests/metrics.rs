@@ -1,7 +1,10 @@
 //! `graspbed metrics` against scikit-learn on random, tied and edge-case data.
 
+mod common;
+
 use std::process::Command;
 
+use common::temp_dir;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -53,8 +56,7 @@ fn dataset(seed: u64) -> serde_json::Value {
 
 #[test]
 fn metrics_match_scikit_learn() {
-    let dir = std::env::temp_dir().join(format!("graspbed-metrics-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp_dir("metrics");
     for (seed, thresholds) in [(1u64, "20"), (2, "100")] {
         let input = dir.join(format!("in{seed}.json"));
         std::fs::write(&input, dataset(seed).to_string()).unwrap();
@@ -107,5 +109,4 @@ fn metrics_match_scikit_learn() {
     )
     .unwrap();
     assert!(!run(&["metrics", &bad.to_string_lossy()]).status.success());
-    let _ = std::fs::remove_dir_all(dir);
 }

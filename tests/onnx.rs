@@ -17,7 +17,7 @@ use graspbed::asset::Affordance;
 use serde::Deserialize;
 use sha2::{Digest, Sha256};
 
-use common::{graspbed, repo, temp};
+use common::{graspbed, repo, temp_dir};
 
 #[derive(Deserialize)]
 struct Expected {
@@ -195,8 +195,7 @@ fn files_that_break_the_contract_are_clear_errors_naming_the_path() {
         Err(e) => panic!("{e:?} is not a load failure"),
         Ok(_) => panic!("{} loaded", path.display()),
     };
-    let dir = temp("onnx-bad");
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp_dir("onnx-bad");
     let missing = dir.join("missing.onnx");
     assert!(load_err(&missing).contains("cannot read"));
     let text = dir.join("notes.onnx");
@@ -226,12 +225,11 @@ fn files_that_break_the_contract_are_clear_errors_naming_the_path() {
     assert!(
         matches!(Model::from_spec(&spec), Err(SpecError::Start(s, m)) if s == spec && m.contains("not an ONNX model"))
     );
-    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[test]
 fn eval_affordance_runs_an_onnx_model_on_a_generated_dataset() {
-    let data = temp("onnx-eval");
+    let data = temp_dir("onnx-eval");
     let data_s = data.to_string_lossy().into_owned();
     let o = graspbed(
         &[
@@ -299,5 +297,4 @@ fn eval_affordance_runs_an_onnx_model_on_a_generated_dataset() {
         err.contains("wrong_label_width.onnx") && err.contains("[B, 17]"),
         "{err}"
     );
-    let _ = std::fs::remove_dir_all(data);
 }

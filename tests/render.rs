@@ -1,8 +1,11 @@
 //! The depth camera end to end: analytic depths, labels that follow the parts of an object,
 //! fused views, and rendering that does not depend on the thread count.
 
+mod common;
+
 use std::sync::Arc;
 
+use common::temp_dir;
 use graspbed::asset::ply::{PlyMesh, write_binary_ply};
 use graspbed::asset::{ObjectAsset, TriangleMesh};
 use graspbed::sensor::render::{MeshBvhCache, RenderScene};
@@ -12,10 +15,10 @@ use graspbed::sim::{SimParams, WorldBuilder};
 use rapier3d::math::Vector;
 
 /// A 10 cm x 4 cm x 4 cm bar made of two boxes, left (x < 0) labelled `grasp` = 1 and right
-/// labelled `cut` = 1, written as a PLY object folder.
+/// labelled `cut` = 1, written as a PLY object folder. The asset holds everything it read, so
+/// the folder goes once it is loaded.
 fn two_part_object() -> Arc<ObjectAsset> {
-    let dir = std::env::temp_dir().join(format!("graspbed-two-part-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp_dir("two-part");
     let mut mesh = PlyMesh {
         vertices: Vec::new(),
         triangles: Vec::new(),

@@ -2,10 +2,13 @@
 //! scores say, the glyph and caption are drawn, drawing stays fast, and the bar chart writes
 //! through the public API. Set GRASPBED_PICTURE_DIR to keep the PNGs for a look.
 
+mod common;
+
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
+use common::{TempDir, temp_dir};
 use graspbed::asset::{Affordance, ObjectAsset};
 use graspbed::run::chart::{Bar, BarGroup, write_bar_chart};
 use graspbed::run::picture::{
@@ -16,13 +19,15 @@ use graspbed::sensor::{Camera, HitTarget};
 use graspbed::sim::{SimParams, WorldBuilder};
 use rapier3d::math::{Pose, Rotation, Vector};
 
-fn out_dir(name: &str) -> (PathBuf, bool) {
+/// The folder for a test's pictures and, when it is a temporary one, its guard, to be held
+/// until the test ends. GRASPBED_PICTURE_DIR is the user's and is never deleted.
+fn out_dir(name: &str) -> (PathBuf, Option<TempDir>) {
     match std::env::var_os("GRASPBED_PICTURE_DIR") {
-        Some(d) => (PathBuf::from(d), true),
-        None => (
-            std::env::temp_dir().join(format!("graspbed-{name}-{}", std::process::id())),
-            false,
-        ),
+        Some(d) => (PathBuf::from(d), None),
+        None => {
+            let temp = temp_dir(name);
+            (temp.to_path_buf(), Some(temp))
+        }
     }
 }
 
@@ -106,7 +111,7 @@ fn a_rendered_mug_gets_its_scores_painted_and_the_grasp_drawn_quickly() {
     );
     assert!(times[3] < 2.0, "{} s", times[3]);
 
-    let (dir, keep) = out_dir("picture");
+    let (dir, _temp) = out_dir("picture");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("mug_grasp.png");
     write_grasp_picture(&path, &input).unwrap();
@@ -152,15 +157,11 @@ fn a_rendered_mug_gets_its_scores_painted_and_the_grasp_drawn_quickly() {
     // Every target pixel is near one of the 2048 samples of its own view: none is grey but
     // those under the caption band, the glyph's outline and the contact rings.
     assert!(grey * 20 < target, "{grey} grey of {target}");
-
-    if !keep {
-        std::fs::remove_dir_all(&dir).unwrap();
-    }
 }
 
 #[test]
 fn a_bar_chart_writes_through_the_public_api() {
-    let (dir, keep) = out_dir("chart");
+    let (dir, _temp) = out_dir("chart");
     std::fs::create_dir_all(&dir).unwrap();
     let bar = |series: &str, value: f64, half: f64| Bar {
         series: series.into(),
@@ -191,7 +192,4 @@ fn a_bar_chart_writes_through_the_public_api() {
     assert!((520..=640).contains(&img.height()), "{}", img.height());
     let err = write_bar_chart(&dir.join("empty.png"), "t", "y", &[]).unwrap_err();
     assert!(err.to_string().contains("empty.png"), "{err}");
-    if !keep {
-        std::fs::remove_dir_all(&dir).unwrap();
-    }
 }

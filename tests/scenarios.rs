@@ -9,7 +9,7 @@ mod common;
 use std::path::PathBuf;
 use std::process::Command;
 
-use common::repo;
+use common::{repo, temp_dir};
 use graspbed::run::compare::{CompareOptions, Comparison, clearly_better, run_comparison};
 use graspbed::run::runner::{RunOptions, run_scenarios};
 use graspbed::run::scenario::scenario_files;
@@ -135,7 +135,7 @@ fn runs_are_bit_identical_for_any_thread_count() {
 
 #[test]
 fn a_model_that_crashes_mid_run_leaves_a_complete_report() {
-    let out = std::env::temp_dir().join(format!("graspbed-crash-{}", std::process::id()));
+    let out = temp_dir("crash");
     let model = format!(
         "external:python3 {} --crash-after 2",
         repo("examples/reference_server.py").display()
@@ -175,13 +175,11 @@ fn a_model_that_crashes_mid_run_leaves_a_complete_report() {
         trials.iter().any(|t| t["executed"].is_object()),
         "the restarted server answers the other trials"
     );
-    std::fs::remove_dir_all(&out).ok();
 }
 
 #[test]
 fn run_writes_its_report_folder_and_junit_and_fails_on_unmet_expectations() {
-    let dir = std::env::temp_dir().join(format!("graspbed-run-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp_dir("run");
     let junit = dir.join("junit.xml");
     let o = graspbed(&[
         "run",
@@ -229,13 +227,11 @@ fn run_writes_its_report_folder_and_junit_and_fails_on_unmet_expectations() {
         xml.contains("<failure") && xml.contains("task-success rate"),
         "{xml}"
     );
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
 fn a_typo_in_a_scenario_names_the_file_line_and_field() {
-    let dir = std::env::temp_dir().join(format!("graspbed-typo-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp_dir("typo");
     let text = std::fs::read_to_string(repo("scenarios/mug_handle.toml")).unwrap();
     let line = text
         .lines()
@@ -266,12 +262,11 @@ fn a_typo_in_a_scenario_names_the_file_line_and_field() {
         !o.status.success() && stderr.contains("bad_model.toml:8: field `model`"),
         "{stderr}"
     );
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
 fn a_sharded_comparison_merges_into_the_unsharded_one() {
-    let dir = std::env::temp_dir().join(format!("graspbed-shards-{}", std::process::id()));
+    let dir = temp_dir("shards");
     let base = [
         "compare",
         "scenarios/impossible_sit_on_mug.toml",
@@ -339,7 +334,6 @@ fn a_sharded_comparison_merges_into_the_unsharded_one() {
     let o = graspbed(&["compare-merge", shards.to_str().unwrap()]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("shard 1 of 3 is missing"));
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// A 4 cm box's visible faces (top and four sides) as a cloud with outward normals, standing

@@ -2,9 +2,11 @@
 //! shipped grippers and primitive objects.
 #![allow(dead_code)]
 
-use std::path::PathBuf;
+use std::ops::Deref;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use graspbed::asset::object::{MassSpec, ObjectOptions};
 use graspbed::asset::{GripperAsset, ObjectAsset, TriangleMesh};
@@ -31,11 +33,52 @@ pub fn graspbed(args: &[&str], threads: usize) -> std::process::Output {
         .expect("the graspbed binary runs")
 }
 
-/// A fresh, empty-to-be temporary folder of this test process.
-pub fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("graspbed-gen-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+/// A temporary folder that is removed when the guard drops, so that `cargo test` leaves
+/// nothing behind in the system temp dir. A failing test keeps its folder (the drop happens
+/// while panicking) and prints where it is, so the files it wrote can be looked at.
+///
+/// Bind it to a variable for as long as the folder is used: a temporary dropped at the end of
+/// a statement deletes the folder under the test.
+pub struct TempDir(PathBuf);
+
+/// A fresh, existing, empty folder `graspbed-<tag>-<pid>-<n>` under the system temp dir. The
+/// process id keeps concurrent test binaries apart and the per-process counter keeps the
+/// tests of one binary (which run in parallel) and repeated calls of one test apart; a
+/// leftover of an earlier process with the same id is removed first.
+pub fn temp_dir(tag: &str) -> TempDir {
+    static NEXT: AtomicUsize = AtomicUsize::new(0);
+    let n = NEXT.fetch_add(1, Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("graspbed-{tag}-{}-{n}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir)
+        .unwrap_or_else(|e| panic!("cannot create {}: {e}", dir.display()));
+    TempDir(dir)
+}
+
+impl Deref for TempDir {
+    type Target = Path;
+
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for TempDir {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("keeping {} of the failed test", self.0.display());
+        } else {
+            // Best effort: a folder the test removed itself is fine, and a cleanup failure
+            // must not turn a passing test into a failing one.
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
 }
 
 pub fn gripper(name: &str) -> Arc<GripperAsset> {
