@@ -153,43 +153,48 @@ impl AffordanceModel for Geometric {
         let Some(label) = resolved_label(input.instruction) else {
             return Ok(vec![0.5; input.points.len()]);
         };
-        if input.points.is_empty() {
-            return Ok(Vec::new());
-        }
-        let f = features(input.points, input.normals);
-        let n = input.points.len();
-        let score = |i: usize| -> f32 {
-            let (h, pr) = (f.height[i], f.protrusion[i]);
-            let along = f.along.as_ref().map(|a| a[i]);
-            match label {
-                Affordance::Grasp | Affordance::Lift => match along {
-                    Some(u) => 1.0 - smoothstep(0.35, 0.5, u),
-                    None => pr,
-                },
-                Affordance::WrapGrasp => {
-                    (1.0 - pr) * smoothstep(0.1, 0.25, h) * (1.0 - smoothstep(0.8, 0.95, h))
-                }
-                Affordance::Contain | Affordance::Wear => match &f.inward {
-                    Some(inw) => inw[i] * (1.0 - pr),
-                    None => (1.0 - pr) * smoothstep(0.3, 0.6, h),
-                },
-                Affordance::Pourable | Affordance::Openable => {
-                    smoothstep(0.8, 0.92, h) * (1.0 - pr)
-                }
-                Affordance::Cut => along.map_or(0.5, |u| smoothstep(0.45, 0.6, u)),
-                Affordance::Stab => along.map_or(0.5, |u| smoothstep(0.85, 0.95, u)),
-                Affordance::Support
-                | Affordance::Sittable
-                | Affordance::Layable
-                | Affordance::Display
-                | Affordance::Press => f
-                    .upward
-                    .as_ref()
-                    .map_or(smoothstep(0.7, 0.9, h), |up| up[i]),
-                Affordance::Listen => 1.0 - pr,
-                Affordance::Move | Affordance::Pushable | Affordance::Pull => 0.5,
-            }
-        };
-        Ok((0..n).map(|i| score(i).clamp(0.0, 1.0)).collect())
+        Ok(scores(input.points, input.normals, label))
     }
+}
+
+/// The baseline's scores for `label` over a cloud (normalised or not: the rules are
+/// relative to the cloud's own extent), with or without normals. PAVLM-lite takes them as
+/// its geometric prior.
+pub fn scores(points: &[[f32; 3]], normals: Option<&[[f32; 3]]>, label: Affordance) -> Vec<f32> {
+    if points.is_empty() {
+        return Vec::new();
+    }
+    let f = features(points, normals);
+    let n = points.len();
+    let score = |i: usize| -> f32 {
+        let (h, pr) = (f.height[i], f.protrusion[i]);
+        let along = f.along.as_ref().map(|a| a[i]);
+        match label {
+            Affordance::Grasp | Affordance::Lift => match along {
+                Some(u) => 1.0 - smoothstep(0.35, 0.5, u),
+                None => pr,
+            },
+            Affordance::WrapGrasp => {
+                (1.0 - pr) * smoothstep(0.1, 0.25, h) * (1.0 - smoothstep(0.8, 0.95, h))
+            }
+            Affordance::Contain | Affordance::Wear => match &f.inward {
+                Some(inw) => inw[i] * (1.0 - pr),
+                None => (1.0 - pr) * smoothstep(0.3, 0.6, h),
+            },
+            Affordance::Pourable | Affordance::Openable => smoothstep(0.8, 0.92, h) * (1.0 - pr),
+            Affordance::Cut => along.map_or(0.5, |u| smoothstep(0.45, 0.6, u)),
+            Affordance::Stab => along.map_or(0.5, |u| smoothstep(0.85, 0.95, u)),
+            Affordance::Support
+            | Affordance::Sittable
+            | Affordance::Layable
+            | Affordance::Display
+            | Affordance::Press => f
+                .upward
+                .as_ref()
+                .map_or(smoothstep(0.7, 0.9, h), |up| up[i]),
+            Affordance::Listen => 1.0 - pr,
+            Affordance::Move | Affordance::Pushable | Affordance::Pull => 0.5,
+        }
+    };
+    (0..n).map(|i| score(i).clamp(0.0, 1.0)).collect()
 }

@@ -2,9 +2,10 @@
 //!
 //! Point-BERT-style patches (FPS centres, kNN groups) -> a mini-PointNet per patch -> plus a
 //! positional embedding of the centres -> 3 pre-norm transformer blocks -> inverse-distance
-//! feature propagation to every point -> concatenated with a small per-point xyz embedding and
-//! the instruction's one-hot label -> a decoder of two 1x1 convolutions (per-point linear
-//! layers) with batch norm between them -> one logit per point.
+//! feature propagation to every point -> concatenated with a small per-point xyz embedding,
+//! the instruction's one-hot label and the `geometric` baseline's score for that label (the
+//! geometric prior) -> a decoder of two 1x1 convolutions (per-point linear layers) with batch
+//! norm between them -> one logit per point.
 //!
 //! Two choices follow from candle 0.11 on a CPU (see the design notes): LayerNorm is written
 //! from differentiable ops, because `candle_nn::LayerNorm` and `softmax_last_dim` have no
@@ -43,6 +44,12 @@ pub struct Config {
     pub point_dim: usize,
     /// Hidden width of the decoder (the first 1x1 convolution).
     pub decoder_hidden: usize,
+    /// Give the decoder the `geometric` baseline's score for the instructed label at every
+    /// point (PAVLM's geometric guidance, here as one input channel): shape rules that hold
+    /// for any category, which the network learns to trust or correct. Labels never seen in
+    /// training then fall back on the rules rather than on untrained weights.
+    #[serde(default)]
+    pub geometric_prior: bool,
 }
 
 impl Default for Config {
@@ -58,6 +65,7 @@ impl Default for Config {
             mlp: 192,
             point_dim: 32,
             decoder_hidden: 64,
+            geometric_prior: true,
         }
     }
 }
@@ -225,15 +233,19 @@ pub struct Batch {
     pub example_cloud: Tensor,
     /// [M, 18] each example's one-hot label.
     pub onehot: Tensor,
+    /// [M, S, 1] the geometric prior of each example's points, when the network takes one.
+    pub prior: Option<Tensor>,
 }
 
 impl Batch {
     /// Builds the tensors. `clouds[b]` gives the patches and the S points to score (all clouds
-    /// must share G, K and S); `examples` pairs a cloud index with a label channel.
+    /// must share G, K and S); `examples` pairs a cloud index with a label channel; `prior`
+    /// holds, example after example, the geometric prior of the S scored points.
     pub fn new(
         clouds: &[CloudRef],
         examples: &[(usize, usize)],
         rotation: &[f32],
+        prior: Option<Vec<f32>>,
     ) -> Result<Batch> {
         let dev = Device::Cpu;
         let b = clouds.len();
@@ -284,6 +296,13 @@ impl Batch {
             points: Tensor::from_vec(points, (b, s, 3), &dev)?,
             example_cloud: Tensor::from_vec(example_cloud, m, &dev)?,
             onehot: Tensor::from_vec(onehot, (m, LABELS), &dev)?,
+            prior: match prior {
+                Some(p) if p.len() == m * s => Some(Tensor::from_vec(p, (m, s, 1), &dev)?),
+                Some(p) => {
+                    candle_core::bail!("{} prior values for {m} examples x {s} points", p.len())
+                }
+                None => None,
+            },
         })
     }
 }
@@ -301,6 +320,7 @@ pub struct Network {
     point2: Linear,
     dec1_features: Linear,
     dec1_label: Linear,
+    dec1_prior: Option<Linear>,
     dec_bn: BatchNorm,
     dec2: Linear,
 }
@@ -334,6 +354,16 @@ impl Network {
                 c.decoder_hidden,
                 false,
             )?,
+            dec1_prior: if c.geometric_prior {
+                Some(Linear::new(
+                    vb.pp("decoder.conv1.prior"),
+                    1,
+                    c.decoder_hidden,
+                    false,
+                )?)
+            } else {
+                None
+            },
             dec_bn: candle_nn::batch_norm(
                 c.decoder_hidden,
                 BatchNormConfig::default(),
@@ -383,9 +413,14 @@ impl Network {
             .index_select(&batch.example_cloud, 0)?;
         let m = h.dim(0)?;
         let label = self.dec1_label.forward(&batch.onehot)?.unsqueeze(1)?;
-        let h = h
-            .broadcast_add(&label)?
-            .reshape((m * s, self.config.decoder_hidden))?;
+        let mut h = h.broadcast_add(&label)?;
+        if let Some(dec1_prior) = &self.dec1_prior {
+            let Some(prior) = &batch.prior else {
+                candle_core::bail!("this network takes the geometric prior and the batch has none");
+            };
+            h = (h + dec1_prior.forward(prior)?)?;
+        }
+        let h = h.reshape((m * s, self.config.decoder_hidden))?;
         let h = self.dec_bn.forward_t(&h, train)?.relu()?;
         self.dec2.forward(&h)?.reshape((m, s))
     }
@@ -441,7 +476,14 @@ mod tests {
             .collect();
         let p = patches(&points, &config);
         let ids: Vec<usize> = (0..32).collect();
-        let batch = Batch::new(&[(&p, &points, &ids)], &[(0, 0), (0, 16)], &[0.3]).unwrap();
+        let prior = (0..2 * ids.len()).map(|i| (i % 7) as f32 / 7.0).collect();
+        let batch = Batch::new(
+            &[(&p, &points, &ids)],
+            &[(0, 0), (0, 16)],
+            &[0.3],
+            Some(prior),
+        )
+        .unwrap();
         let targets: Vec<f32> = (0..64).map(|i| (i % 3 == 0) as u8 as f32).collect();
         let targets = Tensor::from_vec(targets, (2, 32), &Device::Cpu).unwrap();
         let l = loss(&net.forward(&batch, true).unwrap(), &targets).unwrap();
@@ -455,5 +497,51 @@ mod tests {
         missing.sort();
         assert!(missing.is_empty(), "no gradient for {missing:?}");
         assert!(data.len() > 30);
+    }
+
+    #[test]
+    fn the_prior_is_an_input_only_when_the_config_says_so() {
+        // Weight files written before the prior existed carry configs without the field.
+        let old: Config = serde_json::from_str(
+            r#"{"centres":64,"neighbours":32,"patch_hidden":64,"dim":96,"heads":4,"depth":3,"mlp":192,"point_dim":32,"decoder_hidden":64}"#,
+        )
+        .unwrap();
+        assert!(!old.geometric_prior);
+        assert!(Config::default().geometric_prior);
+        let points: Vec<[f32; 3]> = (0..64)
+            .map(|i| {
+                [
+                    (i as f32 * 0.37).sin(),
+                    (i as f32 * 0.23).cos(),
+                    i as f32 / 64.0,
+                ]
+            })
+            .collect();
+        let ids: Vec<usize> = (0..32).collect();
+        for (config, prior_ok) in [(old, false), (Config::default(), true)] {
+            let (_, net) = fresh(&config).unwrap();
+            let p = patches(&points, &config);
+            let without = Batch::new(&[(&p, &points, &ids)], &[(0, 0)], &[0.0], None).unwrap();
+            assert_eq!(net.forward(&without, false).is_ok(), !prior_ok);
+            let with = Batch::new(
+                &[(&p, &points, &ids)],
+                &[(0, 0)],
+                &[0.0],
+                Some(vec![0.5; 32]),
+            )
+            .unwrap();
+            assert!(net.forward(&with, false).is_ok());
+        }
+        // A prior of the wrong length is refused when the batch is built.
+        let p = patches(&points, &Config::default());
+        assert!(
+            Batch::new(
+                &[(&p, &points, &ids)],
+                &[(0, 0)],
+                &[0.0],
+                Some(vec![0.5; 31])
+            )
+            .is_err()
+        );
     }
 }

@@ -71,10 +71,22 @@ pub fn predict_with(
     let ids: Vec<usize> = (0..points.len()).collect();
     let examples: Vec<(usize, usize)> = labels.iter().map(|l| (0, l.channel())).collect();
     let failed = |e: candle_core::Error| ModelError::Failed(format!("pavlm-lite: {e}"));
-    let batch = Batch::new(&[(&p, points, &ids)], &examples, &[0.0]).map_err(failed)?;
+    let prior = network.config().geometric_prior.then(|| {
+        labels
+            .iter()
+            .flat_map(|&l| geometric_prior(points, l))
+            .collect()
+    });
+    let batch = Batch::new(&[(&p, points, &ids)], &examples, &[0.0], prior).map_err(failed)?;
     let logits = network.forward(&batch, false).map_err(failed)?;
     let probs = candle_nn::ops::sigmoid(&logits).map_err(failed)?;
     probs.to_vec2::<f32>().map_err(failed)
+}
+
+/// The geometric prior the network takes: the `geometric` baseline's scores, from the
+/// points alone (training clouds carry no normals, so inference does without them too).
+pub fn geometric_prior(points: &[[f32; 3]], label: Affordance) -> Vec<f32> {
+    crate::affordance::geometric::scores(points, None, label)
 }
 
 impl AffordanceModel for Learned {

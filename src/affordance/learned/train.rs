@@ -13,6 +13,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::network::{Batch, CloudRef, Config, Network, fresh, loss};
+use super::predictor::geometric_prior;
 use super::prepare::{Patches, patches};
 use super::weights::{self, MODEL_NAME, WeightsError, WeightsInfo};
 use crate::affordance::metrics::{IouThresholds, MetricsReport, Sample, evaluate};
@@ -195,6 +196,20 @@ pub fn train(
     // Patches depend only on the cloud (rotation about z commutes with FPS, kNN and IDW), so
     // they are computed once.
     let cached: Vec<Patches> = usable.iter().map(|c| patches(&c.points, cfg)).collect();
+    // So is the geometric prior (invariant to rotations about z), per cloud and label.
+    let priors: Vec<Vec<Vec<f32>>> = usable
+        .iter()
+        .map(|c| {
+            if cfg.geometric_prior {
+                c.affordances
+                    .iter()
+                    .map(|&a| geometric_prior(&c.points, a))
+                    .collect()
+            } else {
+                Vec::new()
+            }
+        })
+        .collect();
 
     let (map, network) = fresh(cfg)?;
     weights::seeded_init(&map, options.seed)?;
@@ -240,12 +255,16 @@ pub fn train(
             let mut examples = Vec::new();
             let mut targets = Vec::new();
             let mut rotation = Vec::with_capacity(chunk.len());
+            let mut prior = Vec::new();
             for (b, &ci) in chunk.iter().enumerate() {
                 let cloud = usable[ci];
                 let subset = subset(cloud.points.len(), options.points, &mut rng);
-                for a in &cloud.affordances {
+                for (k, a) in cloud.affordances.iter().enumerate() {
                     examples.push((b, a.channel()));
                     targets.extend(subset.iter().map(|&i| cloud.labels[i][a.channel()]));
+                    if let Some(p) = priors[ci].get(k) {
+                        prior.extend(subset.iter().map(|&i| p[i]));
+                    }
                 }
                 ids.push(subset);
                 rotation.push(rng.random_range(0.0..std::f32::consts::TAU));
@@ -255,7 +274,12 @@ pub fn train(
                 .zip(&ids)
                 .map(|(&ci, s)| (&cached[ci], usable[ci].points.as_slice(), s.as_slice()))
                 .collect();
-            let batch = Batch::new(&clouds, &examples, &rotation)?;
+            let batch = Batch::new(
+                &clouds,
+                &examples,
+                &rotation,
+                cfg.geometric_prior.then_some(prior),
+            )?;
             let targets =
                 Tensor::from_vec(targets, (examples.len(), options.points), &Device::Cpu)?;
             let logits = network.forward(&batch, true)?;
