@@ -140,17 +140,7 @@ fn farthest_point_indices_blocked(
         .collect();
     let boxes: Vec<([f32; 3], [f32; 3])> = ranges
         .iter()
-        .map(|r| {
-            reordered[r.clone()].iter().fold(
-                ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]),
-                |(lo, hi), p| {
-                    (
-                        [lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])],
-                        [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])],
-                    )
-                },
-            )
-        })
+        .map(|r| bounds(&reordered[r.clone()]))
         .collect();
     let mut nearest = vec![f32::INFINITY; m];
     // Every block's largest distance to the chosen set, and the lowest original index
@@ -189,11 +179,9 @@ fn farthest_point_indices_blocked(
     out
 }
 
-/// A permutation of the points (new position -> original index) that groups them into
-/// spatially compact runs of [`FPS_BLOCK`]: sorted along a Morton curve over their bounding
-/// box, cut into blocks, each block back in original order.
-fn compact_block_order(points: &[[f32; 3]]) -> Vec<u32> {
-    let (lo, hi) = points.iter().fold(
+/// The axis-aligned bounding box (min, max corners) of `points`.
+fn bounds(points: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
+    points.iter().fold(
         ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]),
         |(lo, hi), p| {
             (
@@ -201,7 +189,14 @@ fn compact_block_order(points: &[[f32; 3]]) -> Vec<u32> {
                 [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])],
             )
         },
-    );
+    )
+}
+
+/// A permutation of the points (new position -> original index) that groups them into
+/// spatially compact runs of [`FPS_BLOCK`]: sorted along a Morton curve over their bounding
+/// box, cut into blocks, each block back in original order.
+fn compact_block_order(points: &[[f32; 3]]) -> Vec<u32> {
+    let (lo, hi) = bounds(points);
     let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0f32, f32::max);
     let scale = if extent > 0.0 { 1023.0 / extent } else { 0.0 };
     // Ten bits per axis, interleaved.
