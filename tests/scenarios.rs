@@ -425,3 +425,59 @@ fn policies_plan_on_a_cloud_without_labels() {
             .is_empty()
     );
 }
+
+#[test]
+fn fixed_props_need_a_pose_cannot_be_the_target_and_run() {
+    let dir = temp_dir("fixed");
+    let text = std::fs::read_to_string(repo("scenarios/mug_handle.toml")).unwrap();
+    let lines = text.lines().count();
+    let write = |name: &str, prop: &str| {
+        let path = dir.join(name);
+        std::fs::write(
+            &path,
+            format!("{text}\n[[object]]\npath = \"objects/bowl_000\"\n{prop}"),
+        )
+        .unwrap();
+        path
+    };
+    let cases = [
+        (
+            "no_pose.toml",
+            "fixed = true\n",
+            "a fixed object needs an exact `pose`",
+        ),
+        (
+            "target.toml",
+            "fixed = true\ntarget = true\npose = { xyz = [0.3, 0.0, 0.0] }\n",
+            "the target cannot be fixed",
+        ),
+    ];
+    for (name, prop, says) in cases {
+        let o = graspbed(&["run", write(name, prop).to_str().unwrap(), "--no-pictures"]);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{stderr}");
+        assert!(
+            stderr.contains(&format!("{name}:{}", lines + 4)) && stderr.contains(says),
+            "{stderr}"
+        );
+    }
+    // A bowl fixed beside the mug is one more obstacle; the task still runs and holds.
+    let ok = write(
+        "prop.toml",
+        "fixed = true\npose = { xyz = [0.0, 0.25, 0.0] }\n",
+    );
+    let out = dir.join("out");
+    let o = graspbed(&[
+        "run",
+        ok.to_str().unwrap(),
+        "--no-pictures",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        o.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}

@@ -189,3 +189,36 @@ fn an_opening_narrower_than_the_object_collides_at_start() {
     );
     assert!(outcome.success, "{outcome:?}");
 }
+
+#[test]
+fn a_fixed_prop_holds_a_dropped_object_up_and_never_moves() {
+    use graspbed::sim::{SimParams, WorldBuilder};
+    use rapier3d::math::{Pose, Vector};
+    // A 10 cm cube block fixed 10 cm above the table (floating, like a shelf), a 5 cm cube
+    // dropped onto it from 2 cm above its top.
+    let block = Arc::new(
+        graspbed::asset::ObjectAsset::from_mesh(
+            "block",
+            graspbed::asset::TriangleMesh::cuboid([0.05; 3]),
+            &options(2.0),
+        )
+        .unwrap(),
+    );
+    let block_pose = Pose::from_translation(Vector::new(0.0, 0.0, 0.15));
+    let dropped = Pose::from_translation(Vector::new(0.0, 0.0, 0.2 + 0.025 + 0.02));
+    let mut world = WorldBuilder::new(SimParams::default())
+        .object(cube(0.1), dropped)
+        .fixed_object(block, block_pose)
+        .build();
+    assert!(world.settle(2.0), "the cube comes to rest");
+    let cube_z = world.object_pose(0).translation.z;
+    assert!(
+        (cube_z - 0.225).abs() < 2e-3,
+        "the cube rests on the block's top: {cube_z}"
+    );
+    assert_eq!(
+        world.object_pose(1),
+        block_pose,
+        "the prop has not moved at all"
+    );
+}

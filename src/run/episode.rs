@@ -483,12 +483,21 @@ pub fn place_objects(assets: &ScenarioAssets, seed: u64) -> Vec<Pose> {
 /// A world with the objects at `poses`, settled; `friction` overrides the objects' friction.
 fn settled_world(assets: &ScenarioAssets, poses: &[Pose], friction: Option<f32>) -> World {
     let mut builder = WorldBuilder::new(assets.config.sim);
-    for (asset, pose) in assets.objects.iter().zip(poses) {
+    for ((asset, pose), spec) in assets
+        .objects
+        .iter()
+        .zip(poses)
+        .zip(&assets.scenario.objects)
+    {
         let asset = match friction {
             Some(mu) => Arc::new(asset.with_friction(mu)),
             None => asset.clone(),
         };
-        builder = builder.object(asset, *pose);
+        builder = if spec.fixed {
+            builder.fixed_object(asset, *pose)
+        } else {
+            builder.object(asset, *pose)
+        };
     }
     let mut world = builder.build();
     world.settle(assets.config.settle_time);

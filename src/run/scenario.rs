@@ -106,6 +106,12 @@ struct ObjectEntry {
     yaw_deg: Spanned<Sampled>,
     pose: Option<PoseSpec>,
     mass: Option<Spanned<f32>>,
+    #[serde(default = "not_fixed")]
+    fixed: Spanned<bool>,
+}
+
+fn not_fixed() -> Spanned<bool> {
+    Spanned::new(0..0, false)
 }
 
 fn zero() -> Spanned<Sampled> {
@@ -283,6 +289,8 @@ pub struct ScenarioObject {
     pub mass: Option<f32>,
     /// Its placement.
     pub placement: Placement,
+    /// Fixed in place (a prop: a rack, a board), not a dynamic body.
+    pub fixed: bool,
 }
 
 /// A model SPEC or policy name with the line it came from, for errors found when it is used.
@@ -380,6 +388,21 @@ impl Scenario {
             if o.target {
                 targets.push(i);
             }
+            let fixed = *o.fixed.get_ref();
+            if fixed && o.target {
+                return Err(v.invalid(
+                    o.fixed.span(),
+                    "object.fixed",
+                    "the target cannot be fixed: it is the object to pick up",
+                ));
+            }
+            if fixed && o.pose.is_none() {
+                return Err(v.invalid(
+                    o.fixed.span(),
+                    "object.fixed",
+                    "a fixed object needs an exact `pose`",
+                ));
+            }
             let placement = match o.pose {
                 Some(p) => Placement::Pose(p),
                 None => Placement::Rest {
@@ -397,6 +420,7 @@ impl Scenario {
                 path,
                 mass: o.mass.as_ref().map(|m| *m.get_ref()),
                 placement,
+                fixed,
             });
         }
         let target = match targets.as_slice() {

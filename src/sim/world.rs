@@ -86,7 +86,8 @@ pub struct ObjectInstance {
 #[derive(Clone, Debug, Default)]
 pub struct WorldBuilder {
     params: SimParams,
-    objects: Vec<(Arc<ObjectAsset>, Pose)>,
+    /// Each object with its pose and whether it is fixed in place.
+    objects: Vec<(Arc<ObjectAsset>, Pose, bool)>,
     gripper: Option<(Arc<GripperAsset>, Pose, f32)>,
 }
 
@@ -101,7 +102,14 @@ impl WorldBuilder {
 
     /// Adds an object at `pose` (of its mesh frame, in the world).
     pub fn object(mut self, asset: Arc<ObjectAsset>, pose: Pose) -> Self {
-        self.objects.push((asset, pose));
+        self.objects.push((asset, pose, false));
+        self
+    }
+
+    /// Adds an object fixed at `pose`, like the table: a prop such as a rack or a board that
+    /// holds other objects up and never moves.
+    pub fn fixed_object(mut self, asset: Arc<ObjectAsset>, pose: Pose) -> Self {
+        self.objects.push((asset, pose, true));
         self
     }
 
@@ -147,8 +155,13 @@ impl WorldBuilder {
         let objects = self
             .objects
             .into_iter()
-            .map(|(asset, pose)| {
-                let body = physics.insert_body(RigidBodyBuilder::dynamic().pose(pose));
+            .map(|(asset, pose, fixed)| {
+                let builder = if fixed {
+                    RigidBodyBuilder::fixed()
+                } else {
+                    RigidBodyBuilder::dynamic()
+                };
+                let body = physics.insert_body(builder.pose(pose));
                 let collider = physics.insert_collider(
                     ColliderBuilder::new(asset.collision.clone())
                         .mass_properties(asset.mass_properties)
