@@ -406,10 +406,10 @@ fn index_list(p: &Property) -> Option<Vec<i64>> {
 mod tests {
     use super::*;
 
+    /// A file in the system temp dir, unique to this process; the tests remove what they
+    /// write.
     fn temp_path(name: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("graspbed-ply-test-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        dir.join(name)
+        std::env::temp_dir().join(format!("graspbed-ply-test-{}-{name}", std::process::id()))
     }
 
     fn tetrahedron() -> PlyMesh {
@@ -436,6 +436,7 @@ mod tests {
         assert_eq!(std::fs::read(&path).unwrap(), encode_binary_ply(&mesh));
         assert_eq!(read_ply(&path).unwrap(), mesh);
         assert_eq!(encode_binary_ply(&mesh), encode_binary_ply(&mesh.clone()));
+        std::fs::remove_file(&path).unwrap();
     }
 
     #[test]
