@@ -1,11 +1,11 @@
 //! The shipped objects: every one loads, carries the labels of its class and rests stably on
-//! the table in its rest pose.
+//! the table in its rest pose; knives and scissors are steel with plastic handles.
 
 mod common;
 
 use std::sync::Arc;
 
-use common::repo;
+use common::{repo, temp_dir};
 use graspbed::asset::ObjectAsset;
 use graspbed::sim::{SimParams, WorldBuilder};
 use rayon::prelude::*;
@@ -71,4 +71,71 @@ fn every_shipped_object_has_its_class_labels_and_rests_stably() {
             o.name
         );
     });
+}
+
+/// The knife's object.toml with `edit` applied, beside a copy of its mesh.
+fn knife_with(edit: impl Fn(&str) -> String) -> common::TempDir {
+    let dir = temp_dir("knife");
+    let src = repo("objects/knife_000");
+    std::fs::copy(src.join("mesh.ply"), dir.join("mesh.ply")).unwrap();
+    let text = std::fs::read_to_string(src.join("object.toml")).unwrap();
+    std::fs::write(dir.join("object.toml"), edit(&text)).unwrap();
+    dir
+}
+
+#[test]
+fn a_steel_blade_moves_the_knifes_centre_of_mass_to_its_bolster() {
+    let knife = ObjectAsset::load(&repo("objects/knife_000")).unwrap();
+    let uniform_dir = knife_with(|t| t[..t.find("density = ").unwrap()].to_string());
+    let uniform = ObjectAsset::load(&uniform_dir).unwrap();
+    assert_eq!(knife.mass(), uniform.mass(), "the same total");
+    // The handle spans x in [-0.124, -0.011], the blade [-0.005, 0.124]. At one density the
+    // bulky handle puts the centre of mass in its middle; steel (7800) against plastic
+    // (1100) moves it to the bolster, where a real knife balances.
+    let (x, x_uniform) = (
+        knife.mass_properties.local_com.x,
+        uniform.mass_properties.local_com.x,
+    );
+    assert!(x_uniform < -0.04, "uniform: {x_uniform}");
+    assert!(x > -0.025 && x < 0.0, "steel and plastic: {x}");
+}
+
+#[test]
+fn part_densities_are_checked() {
+    let cases: [(&str, &[&str]); 4] = [
+        (
+            "\n[part_density]\nhandel = 1100.0\n",
+            &["part_density.handel", "not an affordance label"],
+        ),
+        (
+            "\n[part_density]\ngrasp = -1.0\n",
+            &["part_density.grasp", "positive"],
+        ),
+        (
+            "\n[part_density]\ngrasp = \"heavy\"\n",
+            &["object.toml", "line", "heavy"],
+        ),
+        ("density = 900.0\n", &["'mass', 'density'", "not both"]),
+    ];
+    for (tail, says) in cases {
+        let dir = knife_with(|t| format!("{}{tail}", &t[..t.find("density = ").unwrap()]));
+        let e = ObjectAsset::load(&dir).unwrap_err().to_string();
+        for s in says {
+            assert!(e.contains(s), "`{e}` should mention `{s}`");
+        }
+    }
+    // Parts are found by their labels: an object without any cannot have part densities.
+    let dir = temp_dir("unlabelled");
+    std::fs::copy(
+        repo("objects/props/knife_rack/mesh.ply"),
+        dir.join("mesh.ply"),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("object.toml"),
+        "mesh = \"mesh.ply\"\n[part_density]\ngrasp = 1100.0\n",
+    )
+    .unwrap();
+    let e = ObjectAsset::load(&dir).unwrap_err().to_string();
+    assert!(e.contains("needs affordance labels"), "{e}");
 }

@@ -1,8 +1,8 @@
 //! The closed loop on the shipped scenario files: every scenario meets its [expect] block;
-//! the oracle-guided affordance policy beats plain antipodal grasping on the mug handle by a
-//! margin the Wilson intervals support; whole runs are bit-identical for any thread count; a
-//! model that crashes mid-run leaves a complete report; the CLI writes its report folder,
-//! JUnit XML and exit status.
+//! the oracle-guided affordance policy beats plain antipodal grasping on the mug handle and
+//! the knife handle by a margin the Wilson intervals support; whole runs are bit-identical for
+//! any thread count; a model that crashes mid-run leaves a complete report; the CLI writes its
+//! report folder, JUnit XML and exit status.
 
 mod common;
 
@@ -84,13 +84,14 @@ fn every_shipped_scenario_meets_its_expectations() {
     );
 }
 
-#[test]
-fn oracle_affordance_beats_antipodal_on_the_mug_handle() {
+/// The oracle-guided `affordance` policy beats plain `antipodal` on task success in
+/// `scenario`, with disjoint Wilson intervals over `trials` paired trials per policy.
+fn assert_affordance_beats_antipodal(scenario: &str, trials: usize) {
     let part = run_comparison(&CompareOptions {
-        scenarios: vec![repo("scenarios/mug_handle.toml")],
+        scenarios: vec![repo(scenario)],
         policies: vec!["affordance".into(), "antipodal".into()],
         models: vec!["oracle".into()],
-        trials: 40,
+        trials,
         shard: None,
         progress: false,
     })
@@ -109,6 +110,20 @@ fn oracle_affordance_beats_antipodal_on_the_mug_handle() {
         c.table()
     );
     assert!(row("affordance").affordance_hit_rate > 0.8, "{}", c.table());
+}
+
+#[test]
+fn oracle_affordance_beats_antipodal_on_the_mug_handle() {
+    assert_affordance_beats_antipodal("scenarios/mug_handle.toml", 40);
+}
+
+/// The knife lying flat, drawn over positions and yaws: an instruction-blind planner lands on
+/// the handle too, or spends its candidates on pairs at the bolster and the blade that it
+/// cannot reach or hold (task success ~0.62 against ~0.80 over 150 trials with three seeds).
+/// 150 trials per policy: over 75 the intervals of a 0.18 gap still touch.
+#[test]
+fn oracle_affordance_beats_antipodal_on_the_knife_handle() {
+    assert_affordance_beats_antipodal("scenarios/knife_handle.toml", 150);
 }
 
 #[test]

@@ -222,3 +222,31 @@ fn a_fixed_prop_holds_a_dropped_object_up_and_never_moves() {
         "the prop has not moved at all"
     );
 }
+
+#[test]
+fn a_fixed_prop_collides_with_its_exact_mesh_so_a_slot_stays_open() {
+    use graspbed::sim::{SimParams, WorldBuilder};
+    use rapier3d::math::{Pose, Vector};
+    // The shipped knife rack: its 9 mm slot is ~2 voxels of the default decomposition, whose
+    // hulls bridge it. A 2 mm card dropped edge-down over the slot must sink into it.
+    let rack =
+        Arc::new(graspbed::asset::ObjectAsset::load(&repo("objects/props/knife_rack")).unwrap());
+    let card = Arc::new(
+        graspbed::asset::ObjectAsset::from_mesh(
+            "card",
+            graspbed::asset::TriangleMesh::cuboid([0.025, 0.001, 0.015]),
+            &options(0.02),
+        )
+        .unwrap(),
+    );
+    // Bottom edge 1 mm above the rack's 12 mm top.
+    let dropped = Pose::from_translation(Vector::new(0.0, 0.0, 0.013 + 0.015));
+    let mut world = WorldBuilder::new(SimParams::default())
+        .object(card, dropped)
+        .fixed_object(rack, Pose::IDENTITY)
+        .build();
+    assert!(world.settle(2.0), "the card comes to rest");
+    let z = world.object_pose(0).translation.z;
+    // In the slot its centre sits at ~16.5 mm (floor 1.5 mm + 15); on the top, at 27 mm.
+    assert!(z < 0.02, "the card rests in the slot, not on the top: {z}");
+}

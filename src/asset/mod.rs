@@ -2,6 +2,7 @@
 //! immutable once loaded and shared by `Arc` across worlds and threads.
 
 pub mod convex;
+pub mod density;
 pub mod error;
 pub mod gripper;
 pub mod label;

@@ -10,6 +10,7 @@ use rapier3d::math::{Pose, Rotation, Vector};
 use serde::Deserialize;
 
 use super::convex::{ConvexParts, DecompositionParams, default_cache_dir};
+use super::density::PartDensity;
 use super::error::{AssetError, read_toml};
 use super::label::{Affordance, Category};
 use super::mesh::{MeshStats, TriangleMesh};
@@ -34,6 +35,8 @@ struct ObjectToml {
     friction: Option<f32>,
     annotations: Option<PathBuf>,
     decomposition: Option<DecompositionParams>,
+    /// kg/m³ by affordance label: `[part_density]`, `grasp = 1100.0`.
+    part_density: Option<std::collections::BTreeMap<String, f32>>,
 }
 
 /// `scale = 0.001` or `scale = [sx, sy, sz]`.
@@ -64,6 +67,9 @@ pub struct ObjectOptions {
     pub decomposition: DecompositionParams,
     /// Where decompositions are cached; `None` disables the cache.
     pub cache_dir: Option<PathBuf>,
+    /// Densities by labelled part (the rest at `mass`'s density, or relative when `mass` is
+    /// a total); `None`: uniform.
+    pub part_density: Option<PartDensity>,
 }
 
 impl Default for ObjectOptions {
@@ -73,6 +79,7 @@ impl Default for ObjectOptions {
             friction: DEFAULT_FRICTION,
             decomposition: DecompositionParams::default(),
             cache_dir: Some(default_cache_dir()),
+            part_density: None,
         }
     }
 }
@@ -167,8 +174,8 @@ pub struct ObjectAsset {
     pub stats: MeshStats,
     /// Things that load but deserve the user's attention.
     pub warnings: Vec<String>,
-    /// The exact mesh as a parry shape with its BVH, built on the first nearest-point query.
-    surface: OnceLock<Option<parry3d::shape::TriMesh>>,
+    /// The exact mesh as a parry triangle-mesh shape with its BVH, built on first use.
+    surface: OnceLock<Option<SharedShape>>,
 }
 
 impl ObjectAsset {
@@ -233,16 +240,22 @@ impl ObjectAsset {
                 "must be finite and non-zero",
             ));
         }
+        let positive = |x: f32| x.is_finite() && x > 0.0;
+        let part_density = match &spec.part_density {
+            None => None,
+            Some(table) => Some(part_density(&toml_path, table, spec.density)?),
+        };
         let mass = match (spec.mass, spec.density) {
-            (Some(_), Some(_)) => {
+            // With part densities, `density` is the rest's and `mass` the total.
+            (Some(_), Some(_)) if part_density.is_none() => {
                 return Err(AssetError::invalid(
                     &toml_path,
                     "fields 'mass', 'density'",
-                    "give one, not both",
+                    "give one, not both (or both with [part_density]: the rest's density and the total)",
                 ));
             }
-            (Some(m), None) if m.is_finite() && m > 0.0 => MassSpec::Mass(m),
-            (None, Some(d)) if d.is_finite() && d > 0.0 => MassSpec::Density(d),
+            (Some(m), _) if positive(m) => MassSpec::Mass(m),
+            (None, Some(d)) if positive(d) => MassSpec::Density(d),
             (None, None) => MassSpec::Density(DEFAULT_DENSITY),
             _ => {
                 return Err(AssetError::invalid(
@@ -274,10 +287,18 @@ impl ObjectAsset {
                 scale,
             )?);
         }
+        if part_density.is_some() && labels.is_none() {
+            return Err(AssetError::invalid(
+                &toml_path,
+                "field 'part_density'",
+                "needs affordance labels to find the parts",
+            ));
+        }
         let options = ObjectOptions {
             mass,
             friction,
             decomposition: spec.decomposition.unwrap_or_default(),
+            part_density,
             ..ObjectOptions::default()
         };
         let name = spec.name.unwrap_or_else(|| file_stem(dir));
@@ -327,7 +348,7 @@ impl ObjectAsset {
                 "the convex decomposition has no volume",
             ));
         }
-        Ok(ObjectAsset {
+        let mut asset = ObjectAsset {
             name,
             category,
             source: source.to_path_buf(),
@@ -340,7 +361,17 @@ impl ObjectAsset {
             stats,
             warnings,
             surface: OnceLock::new(),
-        })
+        };
+        if let Some(parts) = &options.part_density {
+            let mut m = super::density::mass_properties(asset.collision.as_ref(), |p| {
+                asset.labels_at(p).map_or(parts.rest, |s| parts.at(&s))
+            });
+            if let MassSpec::Mass(total) = options.mass {
+                m.set_mass(total, true);
+            }
+            asset.mass_properties = m;
+        }
+        Ok(asset)
     }
 
     /// The mesh vertex nearest to `point` (mesh frame).
@@ -360,11 +391,7 @@ impl ObjectAsset {
         if !point.is_finite() {
             return None;
         }
-        let surface = self.surface.get_or_init(|| {
-            parry3d::shape::TriMesh::new(self.mesh.vertices.clone(), self.mesh.triangles.clone())
-                .ok()
-        });
-        match surface {
+        match self.exact_shape().as_ref().and_then(|s| s.as_trimesh()) {
             Some(trimesh) => {
                 let (_, (triangle, location)) =
                     trimesh.project_local_point_and_get_location(point, false);
@@ -376,6 +403,22 @@ impl ObjectAsset {
             // A mesh parry cannot index (degenerate): fall back to the nearest vertex.
             None => Some(labels.scores[self.nearest_vertex(point)]),
         }
+    }
+
+    /// The exact mesh as a triangle-mesh shape (`None` when parry cannot index it): what a
+    /// fixed prop collides with, since a body that never moves needs no convex parts, and a
+    /// decomposition would fill a rack's slot or a shelf's gap.
+    pub fn exact_shape(&self) -> Option<SharedShape> {
+        self.surface
+            .get_or_init(|| {
+                parry3d::shape::TriMesh::new(
+                    self.mesh.vertices.clone(),
+                    self.mesh.triangles.clone(),
+                )
+                .ok()
+                .map(SharedShape::new)
+            })
+            .clone()
     }
 
     /// The same object with another friction coefficient (the friction ladder).
@@ -408,6 +451,33 @@ impl ObjectAsset {
         let com = rotation * self.mass_properties.local_com;
         Pose::from_parts(Vector::new(x - com.x, y - com.y, -aabb.mins.z), rotation)
     }
+}
+
+/// `[part_density]` of object.toml: label names to kg/m³; the rest at `density` (default 500).
+fn part_density(
+    toml_path: &Path,
+    table: &std::collections::BTreeMap<String, f32>,
+    rest: Option<f32>,
+) -> Result<PartDensity, AssetError> {
+    let mut parts = Vec::with_capacity(table.len());
+    for (name, &density) in table {
+        let field = format!("field 'part_density.{name}'");
+        let label = Affordance::parse(name).ok_or_else(|| {
+            AssetError::invalid(
+                toml_path,
+                &field,
+                format!("`{name}` is not an affordance label"),
+            )
+        })?;
+        if !(density.is_finite() && density > 0.0) {
+            return Err(AssetError::invalid(toml_path, &field, "must be positive"));
+        }
+        parts.push((label, density));
+    }
+    Ok(PartDensity {
+        parts,
+        rest: rest.unwrap_or(DEFAULT_DENSITY),
+    })
 }
 
 fn file_stem(path: &Path) -> String {

@@ -56,6 +56,8 @@ pub struct ObjectReport {
     pub mesh: MeshStats,
     /// Mass, kg.
     pub mass_kg: f32,
+    /// Centre of mass in the mesh frame, m.
+    pub center_of_mass: [f32; 3],
     /// Convex parts of the collision shape.
     pub convex_hulls: usize,
     /// Labels present, with the number of vertices >= 0.5 for each.
@@ -177,6 +179,7 @@ fn object_report(o: &ObjectAsset) -> ObjectReport {
         category: o.category.map(|c| c.name().to_string()),
         mesh: o.stats.clone(),
         mass_kg: o.mass(),
+        center_of_mass: o.mass_properties.local_com.to_array(),
         convex_hulls: o.hull_count,
         labels,
         warnings: o.warnings.clone(),
@@ -235,6 +238,8 @@ impl CheckReport {
                     "  volume {:.3e} m³, area {:.3e} m², mass {:.4} kg, {} convex hull(s)",
                     m.volume, m.area, o.mass_kg, o.convex_hulls
                 );
+                let [x, y, z] = o.center_of_mass;
+                let _ = writeln!(s, "  centre of mass: [{x:.4}, {y:.4}, {z:.4}] m");
                 if o.labels.is_empty() {
                     let _ = writeln!(s, "  labels: none (physics and rendering only)");
                 }

@@ -11,9 +11,13 @@ use super::gripper::GripperInstance;
 use crate::asset::{GripperAsset, ObjectAsset};
 
 /// Integration settings. The defaults are the ones measured to hold 5-20 N grasps of
-/// 100 g objects steadily: 240 Hz steps, 4 solver iterations, stiff contacts (240 Hz natural
-/// frequency, damping ratio 2: a 15 N squeeze then sinks 0.4 mm into the fingers and does not
-/// chatter; at rapier's 30 Hz / 10 it sinks centimetres, at 120 Hz / 10 it sinks 2.5 mm).
+/// 50-300 g objects steadily: 240 Hz steps, 6 solver iterations without contact clustering,
+/// stiff contacts (240 Hz natural frequency, damping ratio 2: a 15 N squeeze then sinks
+/// 0.4 mm into the fingers and does not chatter; at rapier's 30 Hz / 10 it sinks centimetres,
+/// at 120 Hz / 10 it sinks 2.5 mm). Rapier's own 4 iterations with clustering let a squeezed
+/// object creep down through the fingers: 20 N pinches of a mug's body held 0.59 of 75 trials
+/// there and 0.92 here, of a knife's handle 0.36 and 0.80, for ~6 ms more physics per trial
+/// (docs/trial.md has the table).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimParams {
@@ -34,18 +38,24 @@ pub struct SimParams {
     /// body as fast when it moves half its thinnest part in a step). Off saves ~5 % of a
     /// trial's physics when every object is thick.
     pub continuous_collision: bool,
+    /// Rapier's contact clustering: the manifolds of a finger pressing several convex parts
+    /// with nearly one normal merge into at most 4 points, and its simplified friction then
+    /// solves one friction constraint per cluster. Off by default: with it, squeezed objects
+    /// creep down through the fingers during the lift (see above); on is cheaper.
+    pub contact_clustering: bool,
 }
 
 impl Default for SimParams {
     fn default() -> Self {
         SimParams {
             dt: 1.0 / 240.0,
-            solver_iterations: 4,
+            solver_iterations: 6,
             contact_frequency: 240.0,
             contact_damping_ratio: 2.0,
             gravity: 9.81,
             table_friction: 0.8,
             continuous_collision: true,
+            contact_clustering: false,
         }
     }
 }
@@ -137,6 +147,7 @@ impl WorldBuilder {
         // Recycled contacts keep points from earlier steps (up to 5 cm away by default):
         // contact read-out would report where the fingers were, not where they are.
         ip.contact_recycling = false;
+        ip.contact_clustering = p.contact_clustering;
         // 0 substeps is rapier's global CCD switch.
         ip.max_ccd_substeps = usize::from(p.continuous_collision);
         // Slop and prediction distances scale with the length unit: 1 m makes them large
@@ -156,14 +167,16 @@ impl WorldBuilder {
             .objects
             .into_iter()
             .map(|(asset, pose, fixed)| {
-                let builder = if fixed {
-                    RigidBodyBuilder::fixed()
-                } else {
-                    RigidBodyBuilder::dynamic()
+                // A fixed prop collides with its exact mesh: it never moves, so it needs
+                // no convex parts, and they would fill a rack's slot.
+                let (builder, shape) = match fixed.then(|| asset.exact_shape()).flatten() {
+                    Some(exact) => (RigidBodyBuilder::fixed(), exact),
+                    None if fixed => (RigidBodyBuilder::fixed(), asset.collision.clone()),
+                    None => (RigidBodyBuilder::dynamic(), asset.collision.clone()),
                 };
                 let body = physics.insert_body(builder.pose(pose));
                 let collider = physics.insert_collider(
-                    ColliderBuilder::new(asset.collision.clone())
+                    ColliderBuilder::new(shape)
                         .mass_properties(asset.mass_properties)
                         .friction(asset.friction)
                         .collision_groups(groups::object()),

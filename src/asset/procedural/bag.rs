@@ -130,5 +130,6 @@ pub(super) fn build(p: &mut Params) -> Draft {
         shape,
         mass_kg: (volume * WALL_DENSITY).clamp(0.3, 0.9),
         friction,
+        part_density: None,
     }
 }

@@ -96,5 +96,6 @@ pub(super) fn build(p: &mut Params) -> Draft {
         shape,
         mass_kg: (volume * EFFECTIVE_DENSITY).clamp(0.2, 0.5),
         friction,
+        part_density: None,
     }
 }

@@ -45,5 +45,6 @@ pub(super) fn build(p: &mut Params) -> Draft {
         shape,
         mass_kg: (volume * CERAMIC_DENSITY).clamp(0.15, 0.6),
         friction,
+        part_density: None,
     }
 }

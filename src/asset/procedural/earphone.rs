@@ -117,5 +117,6 @@ pub(super) fn build(p: &mut Params) -> Draft {
         shape,
         mass_kg: (volume * EFFECTIVE_DENSITY).clamp(0.15, 0.35),
         friction,
+        part_density: None,
     }
 }

@@ -195,5 +195,6 @@ pub(super) fn build(p: &mut Params) -> Draft {
         shape,
         mass_kg: (volume * EFFECTIVE_DENSITY).clamp(0.4, 1.0),
         friction,
+        part_density: None,
     }
 }

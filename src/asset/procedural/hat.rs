@@ -67,5 +67,6 @@ pub(super) fn build(p: &mut Params) -> Draft {
         shape,
         mass_kg: (volume * FELT_DENSITY).clamp(0.06, 0.25),
         friction,
+        part_density: None,
     }
 }

@@ -10,6 +10,7 @@ use super::math::{Frame, PI, lerp, sincos, smoothstep};
 use super::mesh::Shape;
 use super::shapes::{Section, sheet, sweep};
 use super::{Draft, Params};
+use crate::asset::density::PartDensity;
 use crate::asset::label::Affordance;
 
 const HANDLE: u8 = 0;
@@ -170,5 +171,9 @@ pub(super) fn build(p: &mut Params) -> Draft {
         shape,
         mass_kg: mass.clamp(0.06, 0.15),
         friction,
+        part_density: Some(PartDensity {
+            parts: vec![(Affordance::Grasp, HANDLE_DENSITY as f32)],
+            rest: STEEL_DENSITY as f32,
+        }),
     }
 }

@@ -64,6 +64,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use sha2::{Digest, Sha256};
 
+use crate::asset::density::PartDensity;
 use crate::asset::label::Category;
 use crate::asset::ply::{self, PlyError, PlyMesh};
 
@@ -82,6 +83,8 @@ pub struct GeneratedObject {
     pub mass_kg: f32,
     /// Coulomb friction coefficient, rounded to hundredths.
     pub friction: f32,
+    /// Densities by labelled part (`[part_density]`), for objects of more than one material.
+    pub part_density: Option<PartDensity>,
     /// The sampled family parameters (SI units; categorical choices as codes), in sampling
     /// order, for the comment at the top of `object.toml`.
     pub parameters: Vec<(String, f32)>,
@@ -173,6 +176,7 @@ pub fn try_generate_instance(
         mesh: draft.shape.into_ply(&labels),
         mass_kg: round_to(draft.mass_kg, 1000.0),
         friction: round_to(draft.friction, 100.0),
+        part_density: draft.part_density,
         parameters: params.recorded,
     })
 }
@@ -236,6 +240,14 @@ pub fn object_toml(object: &GeneratedObject, seed: u64) -> String {
     let _ = writeln!(text, "scale = 1.0");
     let _ = writeln!(text, "mass = {}", object.mass_kg);
     let _ = writeln!(text, "friction = {}", object.friction);
+    if let Some(materials) = &object.part_density {
+        // The mass above is the total; these say where it sits.
+        let _ = writeln!(text, "density = {}", materials.rest);
+        let _ = writeln!(text, "\n[part_density]");
+        for (label, density) in &materials.parts {
+            let _ = writeln!(text, "{} = {density}", label.name());
+        }
+    }
     text
 }
 
@@ -251,6 +263,8 @@ pub(super) struct Draft {
     shape: mesh::Shape,
     mass_kg: f64,
     friction: f64,
+    /// Materials by labelled part, for objects of more than one (steel and plastic).
+    part_density: Option<PartDensity>,
 }
 
 /// The seeded parameter source of one instance; every named draw is recorded.

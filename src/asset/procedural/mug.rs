@@ -121,5 +121,6 @@ pub(super) fn build(p: &mut Params) -> Draft {
         shape,
         mass_kg: (volume * CERAMIC_DENSITY).clamp(0.25, 0.4),
         friction,
+        part_density: None,
     }
 }

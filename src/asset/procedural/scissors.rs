@@ -11,6 +11,7 @@ use super::mesh::Shape;
 use super::profile::ProfilePoint;
 use super::shapes::{Core, cylinder, revolve, sheet};
 use super::{Draft, Params};
+use crate::asset::density::PartDensity;
 use crate::asset::label::Affordance;
 
 const BLADE: u8 = 0;
@@ -168,5 +169,9 @@ pub(super) fn build(p: &mut Params) -> Draft {
         shape,
         mass_kg: mass.clamp(0.045, 0.15),
         friction,
+        part_density: Some(PartDensity {
+            parts: vec![(Affordance::Grasp, PLASTIC_DENSITY as f32)],
+            rest: STEEL_DENSITY as f32,
+        }),
     }
 }

@@ -137,5 +137,6 @@ pub(super) fn build(p: &mut Params) -> Draft {
         shape,
         mass_kg: (volume * PLASTIC_DENSITY).clamp(0.5, 1.5),
         friction,
+        part_density: None,
     }
 }

@@ -50,6 +50,7 @@ pub(super) fn build(p: &mut Params) -> Draft {
         shape,
         mass_kg: (volume * CERAMIC_DENSITY).clamp(0.3, 1.5),
         friction,
+        part_density: None,
     }
 }
 
