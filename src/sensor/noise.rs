@@ -200,7 +200,8 @@ fn map_rows(
 ) -> DepthFrame {
     use rayon::prelude::*;
     let w = frame.camera.intrinsics.width as usize;
-    let mut pixels = frame.pixels.clone();
+    // Every pixel is written below: no need to copy the source frame first.
+    let mut pixels = vec![None; frame.pixels.len()];
     pixels.par_chunks_mut(w).enumerate().for_each(|(row, out)| {
         let mut rng = NormalSource::new(seed ^ (row as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
         for (col, px) in out.iter_mut().enumerate() {
