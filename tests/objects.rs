@@ -102,7 +102,7 @@ fn a_steel_blade_moves_the_knifes_centre_of_mass_to_its_bolster() {
 
 #[test]
 fn part_densities_are_checked() {
-    let cases: [(&str, &[&str]); 4] = [
+    let cases: [(&str, &[&str]); 5] = [
         (
             "\n[part_density]\nhandel = 1100.0\n",
             &["part_density.handel", "not an affordance label"],
@@ -116,6 +116,10 @@ fn part_densities_are_checked() {
             &["object.toml", "line", "heavy"],
         ),
         ("density = 900.0\n", &["'mass', 'density'", "not both"]),
+        (
+            "density = -1.0\n[part_density]\ngrasp = 1100.0\n",
+            &["'density'", "positive"],
+        ),
     ];
     for (tail, says) in cases {
         let dir = knife_with(|t| format!("{}{tail}", &t[..t.find("density = ").unwrap()]));

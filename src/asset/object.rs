@@ -67,8 +67,8 @@ pub struct ObjectOptions {
     pub decomposition: DecompositionParams,
     /// Where decompositions are cached; `None` disables the cache.
     pub cache_dir: Option<PathBuf>,
-    /// Densities by labelled part (the rest at `mass`'s density, or relative when `mass` is
-    /// a total); `None`: uniform.
+    /// Densities by labelled part (`None`: uniform). With [`MassSpec::Mass`] they are
+    /// relative and the total is scaled to that mass.
     pub part_density: Option<PartDensity>,
 }
 
@@ -474,10 +474,15 @@ fn part_density(
         }
         parts.push((label, density));
     }
-    Ok(PartDensity {
-        parts,
-        rest: rest.unwrap_or(DEFAULT_DENSITY),
-    })
+    let rest = rest.unwrap_or(DEFAULT_DENSITY);
+    if !(rest.is_finite() && rest > 0.0) {
+        return Err(AssetError::invalid(
+            toml_path,
+            "field 'density'",
+            "must be positive",
+        ));
+    }
+    Ok(PartDensity { parts, rest })
 }
 
 fn file_stem(path: &Path) -> String {
