@@ -16,7 +16,7 @@ use crate::asset::{GripperAsset, ObjectAsset};
 /// 0.4 mm into the fingers and does not chatter; at rapier's 30 Hz / 10 it sinks centimetres,
 /// at 120 Hz / 10 it sinks 2.5 mm). Rapier's own 4 iterations with clustering let a squeezed
 /// object creep down through the fingers: 20 N pinches of a mug's body held 0.59 of 75 trials
-/// there and 0.92 here, of a knife's handle 0.36 and 0.80, for ~6 ms more physics per trial
+/// there and 0.97 here, of a knife's handle 0.36 and 0.80, for ~5.6 ms more physics per trial
 /// (docs/trial.md has the table).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
