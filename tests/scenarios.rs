@@ -119,11 +119,12 @@ fn oracle_affordance_beats_antipodal_on_the_mug_handle() {
 
 /// The knife lying flat, drawn over positions and yaws: an instruction-blind planner lands on
 /// the handle too, or spends its candidates on pairs at the bolster and the blade that it
-/// cannot reach or hold (task success ~0.62 against ~0.80 over 150 trials with three seeds).
-/// 150 trials per policy: over 75 the intervals of a 0.18 gap still touch.
+/// cannot reach or hold (task success 0.57 against 0.76 here; 0.60-0.67 against 0.78-0.85 over
+/// 150 trials with two other seeds). 200 trials per policy: over 75 the intervals of a 0.18
+/// gap still touch.
 #[test]
 fn oracle_affordance_beats_antipodal_on_the_knife_handle() {
-    assert_affordance_beats_antipodal("scenarios/knife_handle.toml", 150);
+    assert_affordance_beats_antipodal("scenarios/knife_handle.toml", 200);
 }
 
 #[test]
