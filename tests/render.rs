@@ -147,3 +147,76 @@ fn fused_views_cover_more_and_rendering_ignores_the_thread_count() {
     let sampled = fused.sample(1024, SamplingMethod::Farthest, 0);
     assert_eq!(sampled.len(), 1024);
 }
+
+/// The noisy render around the objects is a window of the full image: every pixel, point
+/// and noise draw equals the full frame's (masked to the objects' neighbourhood), and the
+/// full frame holds nothing outside the window. Two objects at opposite corners make the
+/// window span both.
+#[test]
+fn the_noisy_window_around_the_objects_is_exactly_the_full_noisy_frame() {
+    use graspbed::sensor::DepthNoise;
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let mug = Arc::new(ObjectAsset::load(&root.join("objects/mug_000")).unwrap());
+    let bar = two_part_object();
+    let mut world = WorldBuilder::new(SimParams::default())
+        .object(mug.clone(), mug.rest_pose(-0.06, 0.05, 0.3))
+        .object(bar.clone(), bar.rest_pose(0.08, -0.06, 1.1))
+        .build();
+    world.settle(0.5);
+    let cache = MeshBvhCache::new();
+    let scene = RenderScene::of_world(&world, &cache);
+    // A principal point off the pixel grid, as a calibrated camera has.
+    let camera = CameraBuilder::new(240, 180)
+        .focal(230.0, 231.5, 118.37, 91.71)
+        .look_at(Vector::new(-0.45, -0.1, 0.4), Vector::ZERO, Vector::Z)
+        .build()
+        .unwrap();
+    let is_object = |t: HitTarget| matches!(t, HitTarget::Object(_));
+    for noise in ["none", "gaussian", "kinect"] {
+        let noise = DepthNoise::preset(noise).unwrap();
+        let near = scene
+            .render_noisy_near(&camera, &noise, 7, is_object)
+            .unwrap();
+        let full = scene.render(&camera).unwrap();
+        let needed = full.neighbourhood(3, is_object);
+        let mut masked = full.clone();
+        masked.mask(&needed);
+        let expected = noise.apply_window(
+            &masked,
+            0,
+            7,
+            &|from, f| scene.shadow_mask(from, f),
+            Some(&needed),
+        );
+        let k = near.camera.intrinsics;
+        let (u0, v0) = (
+            (camera.intrinsics.cx - k.cx).round() as usize,
+            (camera.intrinsics.cy - k.cy).round() as usize,
+        );
+        assert!(
+            k.width < camera.intrinsics.width && k.height < camera.intrinsics.height,
+            "the window is smaller than the image: {k:?}"
+        );
+        let w = camera.intrinsics.width as usize;
+        let mut inside = 0;
+        for (i, p) in expected.pixels.iter().enumerate() {
+            let (u, v) = (i % w, i / w);
+            let in_window = (u0..u0 + k.width as usize).contains(&u)
+                && (v0..v0 + k.height as usize).contains(&v);
+            if in_window {
+                let j = (v - v0) * k.width as usize + (u - u0);
+                assert_eq!(near.pixels[j], *p, "pixel ({u}, {v}) with {}", noise.name());
+                inside += p.is_some() as usize;
+            } else {
+                assert!(
+                    p.is_none(),
+                    "pixel ({u}, {v}) outside the window has a return"
+                );
+            }
+        }
+        for o in 0..2 {
+            assert!(near.object_pixel_count(o) > 50, "object {o} is in view");
+        }
+        assert!(inside > 500, "{inside}");
+    }
+}

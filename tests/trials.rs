@@ -250,3 +250,97 @@ fn a_fixed_prop_collides_with_its_exact_mesh_so_a_slot_stays_open() {
     // In the slot its centre sits at ~16.5 mm (floor 1.5 mm + 15); on the top, at 27 mm.
     assert!(z < 0.02, "the card rests in the slot, not on the top: {z}");
 }
+
+/// While rigid, the open hand moves as one piece: every finger keeps its pose in the base's
+/// frame to float precision. Given back to its joints, it closes on the cube as before; a
+/// trial approaching with compliant fingers ends the same way.
+#[test]
+fn the_open_hand_approaches_rigidly_then_closes_on_its_joints() {
+    use graspbed::sim::{GripperCommand, SimParams, WorldBuilder};
+    use rapier3d::math::Vector;
+    let object = cube(0.1);
+    for name in SHIPPED_GRIPPERS {
+        let g = gripper(name);
+        let grasp = top_down(0.0, 0.0, 0.025, 0.0);
+        let mut world = WorldBuilder::new(SimParams::default())
+            .object(object.clone(), object.rest_pose(0.0, 0.0, 0.0))
+            .build();
+        world.settle(0.5);
+        let above = |dz: f32| {
+            rapier3d::math::Pose::from_parts(
+                grasp.tcp.translation + Vector::Z * dz,
+                grasp.tcp.rotation,
+            )
+        };
+        world.add_gripper(g.clone(), above(0.1), 1.0);
+        let relative = |w: &graspbed::sim::World| {
+            let h = w.gripper.as_ref().unwrap();
+            let base = *w.physics.bodies[h.bodies[0]].position();
+            h.bodies
+                .iter()
+                .map(|&b| base.inverse() * *w.physics.bodies[b].position())
+                .collect::<Vec<_>>()
+        };
+        let physics = &mut world.physics;
+        world.gripper.as_mut().unwrap().set_rigid(physics, true);
+        let start = relative(&world);
+        for k in 1..=60 {
+            let pose = above(0.1 * (1.0 - k as f32 / 60.0));
+            world
+                .gripper
+                .as_ref()
+                .unwrap()
+                .move_tcp(&mut world.physics, pose);
+            world.step();
+        }
+        let tcp = world.gripper.as_ref().unwrap().tcp_pose(&world.physics);
+        assert!(
+            tcp.translation.distance(grasp.tcp.translation) < 1e-5,
+            "{name}: the hand reached the grasp pose"
+        );
+        for (a, b) in start.iter().zip(relative(&world)) {
+            assert!(
+                a.translation.distance(b.translation) < 1e-5,
+                "{name}: a finger moved relative to the base while rigid"
+            );
+        }
+        let open = world.gripper.as_ref().unwrap().actuator_positions();
+        let physics = &mut world.physics;
+        let hand = world.gripper.as_mut().unwrap();
+        hand.set_rigid(physics, false);
+        hand.set_command(GripperCommand::Close);
+        for _ in 0..120 {
+            world
+                .gripper
+                .as_ref()
+                .unwrap()
+                .move_tcp(&mut world.physics, grasp.tcp);
+            world.step();
+        }
+        let hand = world.gripper.as_ref().unwrap();
+        assert!(hand.is_stalled(), "{name}: the fingers closed on the cube");
+        assert_ne!(hand.actuator_positions(), open, "{name}: the fingers moved");
+
+        let rigid = trial(&g, &object, &grasp, &TrialConfig::default());
+        let compliant = trial(
+            &g,
+            &object,
+            &grasp,
+            &TrialConfig {
+                rigid_approach: false,
+                ..TrialConfig::default()
+            },
+        );
+        assert!(
+            rigid.success && compliant.success,
+            "{name}: {rigid:?} {compliant:?}"
+        );
+        for (a, b) in rigid
+            .closed_positions
+            .iter()
+            .zip(&compliant.closed_positions)
+        {
+            assert!((a - b).abs() < 1e-3, "{name}: closed at {a} vs {b}");
+        }
+    }
+}

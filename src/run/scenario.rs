@@ -237,8 +237,8 @@ struct ScenarioFile {
     #[serde(default)]
     sensor: SensorEntry,
     disturbances: Option<Disturbances>,
-    #[serde(default)]
-    trial: TrialConfig,
+    #[serde(default = "default_trial")]
+    trial: Spanned<TrialConfig>,
     #[serde(default)]
     expect: Expect,
 }
@@ -257,6 +257,10 @@ fn default_policy() -> Spanned<String> {
 
 fn no_ladder() -> Spanned<Vec<f32>> {
     Spanned::new(0..0, Vec::new())
+}
+
+fn default_trial() -> Spanned<TrialConfig> {
+    Spanned::new(0..0, TrialConfig::default())
 }
 
 fn default_threshold() -> f32 {
@@ -499,6 +503,15 @@ impl Scenario {
         if !(0.0..=1.0).contains(&file.task_threshold) {
             return Err(v.invalid(0..0, "task_threshold", "a fraction in [0, 1]"));
         }
+        let trial_span = file.trial.span();
+        let trial = file.trial.into_inner();
+        let trial = TrialConfig {
+            disturbances: file.disturbances.unwrap_or(trial.disturbances.clone()),
+            ..trial
+        };
+        if let Err((field, why)) = trial.check() {
+            return Err(v.invalid(trial_span, &format!("trial.{field}"), why));
+        }
         let cameras = if file.cameras.is_empty() {
             vec![CameraSpec::default()]
         } else {
@@ -522,10 +535,7 @@ impl Scenario {
             policy: v.located(&file.policy),
             task_threshold: file.task_threshold,
             friction_ladder: file.friction_ladder.into_inner(),
-            trial: TrialConfig {
-                disturbances: file.disturbances.unwrap_or(file.trial.disturbances.clone()),
-                ..file.trial
-            },
+            trial,
             expect: file.expect,
         })
     }
@@ -700,5 +710,33 @@ yaw_deg = [60.0, 120.0]
         let label = format!("affordance = \"hold\"\n{MINIMAL}");
         let e = parse(&label).unwrap_err().to_string();
         assert!(e.contains(":1: field `affordance`"), "{e}");
+    }
+
+    #[test]
+    fn impossible_trial_settings_are_errors_naming_the_field() {
+        for (table, field) in [
+            ("[trial.sim]\ndt = 0.0", "trial.sim.dt"),
+            (
+                "[trial.sim]\nsolver_iterations = 0",
+                "trial.sim.solver_iterations",
+            ),
+            (
+                "[trial.sim]\ncontact_recycle_distance = -1e-3",
+                "trial.sim.contact_recycle_distance",
+            ),
+            ("[trial]\nhold_time = -1.0", "trial.hold_time"),
+            (
+                "[disturbances]\ntugs = 2\ntug_duration = nan",
+                "trial.disturbances.tug_duration",
+            ),
+        ] {
+            let e = parse(&format!("{MINIMAL}{table}\n"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(&format!("field `{field}`")), "{e}");
+        }
+        let fine = format!("{MINIMAL}[trial.sim]\ncontact_recycle_distance = 0.0\n");
+        let s = parse(&fine).unwrap();
+        assert_eq!(s.trial.sim.contact_recycle_distance, 0.0);
     }
 }

@@ -271,6 +271,24 @@ impl Camera {
             .build()
     }
 
+    /// The camera that sees only the `width` x `height` window of this one's image whose
+    /// top-left pixel is `(u0, v0)`: pixel `(i, j)` of the window is pixel `(u0 + i, v0 + j)`
+    /// of this image, on exactly the same ray (the principal point moves by whole pixels,
+    /// which changes no rounding of `direction` or `unproject`).
+    pub fn window(&self, u0: u32, v0: u32, width: u32, height: u32) -> Camera {
+        let k = self.intrinsics;
+        Camera {
+            intrinsics: Intrinsics {
+                width,
+                height,
+                cx: k.cx - u0 as f32,
+                cy: k.cy - v0 as f32,
+                ..k
+            },
+            ..*self
+        }
+    }
+
     /// The camera centre in the world.
     pub fn eye(&self) -> Vector {
         self.pose.translation

@@ -125,30 +125,38 @@ impl DepthNoise {
     /// segment from the projector to the pixel's point is blocked (the shadow test; only the
     /// `kinect` preset asks, once per frame, so the rays can be cast in bulk).
     pub fn apply(&self, frame: &DepthFrame, seed: u64, shadowed: &ShadowTest<'_>) -> DepthFrame {
-        self.apply_where(frame, seed, shadowed, None)
+        self.apply_window(frame, 0, seed, shadowed, None)
     }
 
-    /// [`apply`](Self::apply), computing only the pixels where `needed` is true (the others
-    /// come out as no return). A dataset view needs only the pixels around its object; the
-    /// noise of those pixels is still a function of the seed and the frame alone.
-    pub fn apply_where(
+    /// [`apply`](Self::apply) to a window of a larger image whose first row is image row
+    /// `first_row` ([`Camera::window`](super::camera::Camera::window)), computing only the
+    /// pixels where `needed` is true (the others come out as no return). Each image row draws
+    /// from its own generator, in order over its needed pixels, so a window holding every
+    /// needed pixel gets exactly the noise of the full image.
+    pub fn apply_window(
         &self,
         frame: &DepthFrame,
+        first_row: usize,
         seed: u64,
         shadowed: &ShadowTest<'_>,
         needed: Option<&[bool]>,
     ) -> DepthFrame {
+        let rows = RowNoise {
+            seed,
+            first_row,
+            needed,
+        };
         match self {
             DepthNoise::None => frame.clone(),
             DepthNoise::Gaussian { sigma } => {
                 let sigma = *sigma;
-                map_rows(frame, seed, needed, |_, rng, hit| {
+                rows.map(frame, |_, rng, hit| {
                     let mut h = hit?;
                     h.depth += sigma * rng.normal();
                     Some(h)
                 })
             }
-            DepthNoise::Kinect(k) => kinect(frame, k, seed, shadowed, needed),
+            DepthNoise::Kinect(k) => kinect(frame, k, &rows, shadowed),
         }
     }
 }
@@ -185,57 +193,66 @@ impl NormalSource {
     }
 }
 
-/// Applies `f(pixel index, rng, source hit)` to every pixel, with one seeded generator per
-/// row, then re-derives each noisy pixel's world point from its (possibly changed) depth.
-fn map_rows(
-    frame: &DepthFrame,
+/// Where a frame's rows sit in the image, and which pixels to compute.
+struct RowNoise<'a> {
     seed: u64,
-    needed: Option<&[bool]>,
-    f: impl Fn(
-        usize,
-        &mut NormalSource,
-        Option<super::frame::PixelHit>,
-    ) -> Option<super::frame::PixelHit>
-    + Sync,
-) -> DepthFrame {
-    use rayon::prelude::*;
-    let w = frame.camera.intrinsics.width as usize;
-    // Every pixel is written below: no need to copy the source frame first.
-    let mut pixels = vec![None; frame.pixels.len()];
-    pixels.par_chunks_mut(w).enumerate().for_each(|(row, out)| {
-        let mut rng = NormalSource::new(seed ^ (row as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-        for (col, px) in out.iter_mut().enumerate() {
-            let i = row * w + col;
-            if needed.is_some_and(|n| !n[i]) {
-                *px = None;
-                continue;
-            }
-            *px = f(i, &mut rng, frame.pixels[i]).and_then(|mut h| {
-                if !(h.depth.is_finite()
-                    && h.depth >= frame.camera.near
-                    && h.depth <= frame.camera.far)
-                {
-                    return None;
+    first_row: usize,
+    needed: Option<&'a [bool]>,
+}
+
+impl RowNoise<'_> {
+    /// Applies `f(pixel index, rng, source hit)` to every needed pixel, with one seeded
+    /// generator per image row, then re-derives each noisy pixel's world point from its
+    /// (possibly changed) depth.
+    fn map(
+        &self,
+        frame: &DepthFrame,
+        f: impl Fn(
+            usize,
+            &mut NormalSource,
+            Option<super::frame::PixelHit>,
+        ) -> Option<super::frame::PixelHit>
+        + Sync,
+    ) -> DepthFrame {
+        use rayon::prelude::*;
+        let w = frame.camera.intrinsics.width as usize;
+        // Every pixel is written below: no need to copy the source frame first.
+        let mut pixels = vec![None; frame.pixels.len()];
+        pixels.par_chunks_mut(w).enumerate().for_each(|(row, out)| {
+            let image_row = (self.first_row + row) as u64;
+            let mut rng =
+                NormalSource::new(self.seed ^ image_row.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+            for (col, px) in out.iter_mut().enumerate() {
+                let i = row * w + col;
+                if self.needed.is_some_and(|n| !n[i]) {
+                    continue;
                 }
-                h.point = frame
-                    .camera
-                    .unproject(col as f32 + 0.5, row as f32 + 0.5, h.depth);
-                Some(h)
-            });
+                *px = f(i, &mut rng, frame.pixels[i]).and_then(|mut h| {
+                    if !(h.depth.is_finite()
+                        && h.depth >= frame.camera.near
+                        && h.depth <= frame.camera.far)
+                    {
+                        return None;
+                    }
+                    h.point = frame
+                        .camera
+                        .unproject(col as f32 + 0.5, row as f32 + 0.5, h.depth);
+                    Some(h)
+                });
+            }
+        });
+        DepthFrame {
+            camera: frame.camera,
+            pixels,
         }
-    });
-    DepthFrame {
-        camera: frame.camera,
-        pixels,
     }
 }
 
 fn kinect(
     frame: &DepthFrame,
     k: &KinectNoise,
-    seed: u64,
+    rows: &RowNoise<'_>,
     shadowed: &ShadowTest<'_>,
-    needed: Option<&[bool]>,
 ) -> DepthFrame {
     let cam = frame.camera;
     let (w, h) = (cam.intrinsics.width as i64, cam.intrinsics.height as i64);
@@ -248,7 +265,7 @@ fn kinect(
     let onset = k.dropout_onset_deg.to_radians();
     let full = k.dropout_full_deg.to_radians().max(onset + 1e-3);
     let focal = cam.intrinsics.fx;
-    map_rows(frame, seed, needed, |i, rng, _| {
+    rows.map(frame, |i, rng, _| {
         let (u, v) = ((i as i64) % w, (i as i64) / w);
         let du = (k.lateral_px * rng.normal()).round() as i64;
         let dv = (k.lateral_px * rng.normal()).round() as i64;

@@ -138,6 +138,10 @@ impl RenderScene {
     /// 3-pixel border (beyond 3.5 sigma of the kinect preset's jitter) is kept too. Only the
     /// pixels whose rays can reach an object (its screen rectangle and that border) are cast;
     /// `select` must accept object hits only.
+    ///
+    /// The frame returned is the window of the image around the objects (its camera is
+    /// [`Camera::window`] of `camera`): every pixel outside it would be no return, and its
+    /// pixels, points and noise are exactly those of the full image's.
     pub fn render_noisy_near(
         &self,
         camera: &Camera,
@@ -146,11 +150,23 @@ impl RenderScene {
         select: impl Fn(HitTarget) -> bool,
     ) -> Result<DepthFrame, RenderError> {
         const BORDER: usize = 3;
-        let mut frame = self.render_pixels(camera, self.object_pixels(camera, BORDER + 1))?;
+        let (window, first_row, pixels) = match self.object_window(camera, BORDER + 1) {
+            Some(w) => (
+                camera.window(w.u0 as u32, w.v0 as u32, w.width as u32, w.height as u32),
+                w.v0,
+                Some(w.pixels),
+            ),
+            None => (*camera, 0, None),
+        };
+        let mut frame = self.render_pixels(&window, pixels)?;
+        if frame.pixels.is_empty() {
+            return Ok(frame);
+        }
         let needed = frame.neighbourhood(BORDER, select);
         frame.mask(&needed);
-        Ok(noise.apply_where(
+        Ok(noise.apply_window(
             &frame,
+            first_row,
             seed,
             &|from, f| self.shadow_mask(from, f),
             Some(&needed),
@@ -162,13 +178,14 @@ impl RenderScene {
         self.render_pixels(camera, None)
     }
 
-    /// The pixels (row-major indices) within `margin` pixels of an object's screen rectangle
-    /// (the projection of its bounding box); `None` (every pixel) when a box reaches behind
-    /// the camera.
-    fn object_pixels(&self, camera: &Camera, margin: usize) -> Option<Vec<usize>> {
+    /// The smallest window of the image holding every object's screen rectangle (the
+    /// projection of its bounding box) grown by `margin` pixels, with the pixels inside a
+    /// grown rectangle (row-major indices in the window); `None` (the whole image) when a box
+    /// reaches behind the camera.
+    fn object_window(&self, camera: &Camera, margin: usize) -> Option<ObjectWindow> {
         let k = camera.intrinsics;
         let (w, h) = (k.width as usize, k.height as usize);
-        let mut inside = vec![false; w * h];
+        let mut rects = Vec::with_capacity(self.objects.len());
         for (asset, pose) in &self.objects {
             let (lo, hi) = asset.mesh.aabb();
             let (mut u0, mut v0, mut u1, mut v1) = (
@@ -190,11 +207,29 @@ impl RenderScene {
             let clamp = |x: f32, n: usize| x.clamp(0.0, n as f32) as usize;
             let (i0, i1) = (clamp(u0 - m, w), clamp(u1 + m + 1.0, w));
             let (j0, j1) = (clamp(v0 - m, h), clamp(v1 + m + 1.0, h));
-            for j in j0..j1 {
-                inside[j * w + i0..j * w + i1].fill(true);
+            if i0 < i1 && j0 < j1 {
+                rects.push((i0, j0, i1, j1));
             }
         }
-        Some((0..w * h).filter(|&i| inside[i]).collect())
+        let u0 = rects.iter().map(|r| r.0).min().unwrap_or(0);
+        let v0 = rects.iter().map(|r| r.1).min().unwrap_or(0);
+        let u1 = rects.iter().map(|r| r.2).max().unwrap_or(0);
+        let v1 = rects.iter().map(|r| r.3).max().unwrap_or(0);
+        let width = u1 - u0;
+        let mut inside = vec![false; width * (v1 - v0)];
+        for &(i0, j0, i1, j1) in &rects {
+            for j in j0..j1 {
+                let row = (j - v0) * width;
+                inside[row + i0 - u0..row + i1 - u0].fill(true);
+            }
+        }
+        Some(ObjectWindow {
+            u0,
+            v0,
+            width,
+            height: v1 - v0,
+            pixels: (0..inside.len()).filter(|&i| inside[i]).collect(),
+        })
     }
 
     /// Renders the pixels at `pixels` (row-major indices; all when `None`); the others are no
@@ -253,4 +288,14 @@ impl RenderScene {
             pixels: out,
         })
     }
+}
+
+/// The part of an image that can see objects: the window's top-left pixel and size, and the
+/// pixels of it whose rays can reach one.
+struct ObjectWindow {
+    u0: usize,
+    v0: usize,
+    width: usize,
+    height: usize,
+    pixels: Vec<usize>,
 }

@@ -98,6 +98,9 @@ pub struct GripperInstance {
     pub positions: Vec<f32>,
     /// Their rate of change at the last control step, m/s or rad/s.
     pub speeds: Vec<f32>,
+    /// While the hand is rigid (see [`set_rigid`](Self::set_rigid)): each body's pose in the
+    /// base's frame.
+    rigid_offsets: Option<Vec<Pose>>,
     dt: f32,
 }
 
@@ -211,14 +214,56 @@ impl GripperInstance {
             still_anchor: vec![0.0; n],
             positions: q,
             speeds: vec![0.0; n],
+            rigid_offsets: None,
             dt: ip.dt,
         }
     }
 
     /// Moves the hand so that its TCP reaches `tcp_pose` at the end of the next step.
     pub fn move_tcp(&self, physics: &mut PhysicsWorld, tcp_pose: Pose) {
-        physics.bodies[self.bodies[0]]
-            .set_next_kinematic_position(tcp_pose * self.asset.tcp.inverse());
+        let base = tcp_pose * self.asset.tcp.inverse();
+        physics.bodies[self.bodies[0]].set_next_kinematic_position(base);
+        if let Some(offsets) = &self.rigid_offsets {
+            for (&body, offset) in self.bodies.iter().zip(offsets).skip(1) {
+                physics.bodies[body].set_next_kinematic_position(base * *offset);
+            }
+        }
+    }
+
+    /// Makes the whole hand one rigid, kinematic piece with the fingers where they are
+    /// (`true`), or gives the fingers back to their joints and motors (`false`).
+    ///
+    /// An open hand moving through free space is what a position-controlled hand held at
+    /// its stops is: rigid. Simulating its fingers on motorised joints there costs about as
+    /// much as the object resting on the table (two 6-row joint constraints per solver
+    /// iteration) and changes nothing, so a trial approaches with a rigid hand and turns
+    /// the fingers compliant when they start to close. A rigid hand pushes what it bumps
+    /// like the kinematic base does.
+    pub fn set_rigid(&mut self, physics: &mut PhysicsWorld, rigid: bool) {
+        if rigid == self.rigid_offsets.is_some() {
+            return;
+        }
+        let base = *physics.bodies[self.bodies[0]].position();
+        let offsets = self
+            .bodies
+            .iter()
+            .map(|&b| base.inverse() * *physics.bodies[b].position())
+            .collect();
+        let kind = if rigid {
+            RigidBodyType::KinematicPositionBased
+        } else {
+            RigidBodyType::Dynamic
+        };
+        for &body in &self.bodies[1..] {
+            physics.bodies[body].set_body_type(kind, true);
+        }
+        self.rigid_offsets = rigid.then_some(offsets);
+        if !rigid {
+            // The joints were idle: measure them afresh so no speed spike reaches the
+            // controller's stall detection.
+            self.control(physics);
+            self.speeds.iter_mut().for_each(|s| *s = 0.0);
+        }
     }
 
     /// The TCP's current pose in the world.
@@ -260,6 +305,9 @@ impl GripperInstance {
     /// chain are rigid locks moved to where the chain puts them; followers that carry no
     /// finger keep up with their leader.
     pub fn control(&mut self, physics: &mut PhysicsWorld) {
+        if self.rigid_offsets.is_some() {
+            return;
+        }
         let closing = matches!(self.command, GripperCommand::Close);
         for b in 1..self.bodies.len() {
             let Some(j) = self.asset.bodies[b].joint.clone() else {

@@ -43,6 +43,46 @@ pub struct SimParams {
     /// solves one friction constraint per cluster. Off by default: with it, squeezed objects
     /// creep down through the fingers during the lift (see above); on is cheaper.
     pub contact_clustering: bool,
+    /// Contact recycling, m: a collider pair whose contact points all moved less than this
+    /// (relative to each other, since its last full contact update) keeps its contacts
+    /// instead of recomputing them. 0 turns recycling off. At 0.2 mm it saves ~20 % of a
+    /// trial's physics (an object resting on the table, or riding still in a closed hand,
+    /// is not re-collided every step) and changed no hold rate measurably; read-out contact
+    /// points are then at most this stale. Rapier's own 5 cm (at a 1 m length unit) would
+    /// report where the fingers were, not where they are.
+    pub contact_recycle_distance: f32,
+}
+
+impl SimParams {
+    /// Checks every setting is one rapier can integrate; on error, the field and why.
+    pub fn check(&self) -> Result<(), (&'static str, &'static str)> {
+        let positive = |x: f32| x.is_finite() && x > 0.0;
+        if !(positive(self.dt) && self.dt <= 0.05) {
+            return Err(("dt", "a time step in (0, 0.05] s"));
+        }
+        if self.solver_iterations == 0 || self.solver_iterations > 100 {
+            return Err(("solver_iterations", "between 1 and 100"));
+        }
+        if !positive(self.contact_frequency) {
+            return Err(("contact_frequency", "a positive frequency in Hz"));
+        }
+        if !positive(self.contact_damping_ratio) {
+            return Err(("contact_damping_ratio", "a positive damping ratio"));
+        }
+        if !(self.gravity.is_finite() && self.gravity >= 0.0) {
+            return Err((
+                "gravity",
+                "a non-negative acceleration in m/s² (it points down)",
+            ));
+        }
+        if !(self.table_friction.is_finite() && self.table_friction >= 0.0) {
+            return Err(("table_friction", "a non-negative friction coefficient"));
+        }
+        if !(self.contact_recycle_distance.is_finite() && self.contact_recycle_distance >= 0.0) {
+            return Err(("contact_recycle_distance", "a distance >= 0 m (0 = off)"));
+        }
+        Ok(())
+    }
 }
 
 impl Default for SimParams {
@@ -56,6 +96,7 @@ impl Default for SimParams {
             table_friction: 0.8,
             continuous_collision: true,
             contact_clustering: false,
+            contact_recycle_distance: 2e-4,
         }
     }
 }
@@ -144,15 +185,14 @@ impl WorldBuilder {
         ip.contact_softness.damping_ratio = p.contact_damping_ratio;
         // Contacts with the table keep rapier's own (60 Hz, damping ratio 10) softness: the
         // lightly damped finger contacts above let tall objects rock on the table.
-        // Recycled contacts keep points from earlier steps (up to 5 cm away by default):
-        // contact read-out would report where the fingers were, not where they are.
-        ip.contact_recycling = false;
+        ip.contact_recycling = p.contact_recycle_distance > 0.0;
         ip.contact_clustering = p.contact_clustering;
         // 0 substeps is rapier's global CCD switch.
         ip.max_ccd_substeps = usize::from(p.continuous_collision);
         // Slop and prediction distances scale with the length unit: 1 m makes them large
         // next to 5 cm objects.
         ip.length_unit = 0.1;
+        ip.normalized_contact_recycle_distance = p.contact_recycle_distance / ip.length_unit;
 
         let [hx, hy, hz] = TABLE_HALF_EXTENTS;
         let table_body =
