@@ -201,6 +201,10 @@ enum Command {
         /// Seed of the initialisation and of every random choice.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Visit every full shape this many times per epoch (each with its own rotation and
+        /// point subset): a dataset holds one full shape per 32 partial views.
+        #[arg(long, default_value_t = 1)]
+        full_repeats: usize,
     },
     /// Resolve instructions to affordance labels: one JSON object per text.
     Resolve {
@@ -675,12 +679,14 @@ fn run(cli: Cli, text: &mut String) -> Result<()> {
             out: file,
             epochs,
             seed,
+            full_repeats,
         } => {
             let args = run::train::TrainArgs {
                 data,
                 out: file,
                 epochs,
                 seed,
+                full_repeats,
                 show_progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
             };
             out_str!(out, "{}", run::train::run_train(&args)?);

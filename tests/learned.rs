@@ -9,7 +9,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use common::temp_dir;
-use graspbed::affordance::learned::train::{TrainCloud, TrainOptions, train, validate};
+use graspbed::affordance::learned::train::{Progress, TrainCloud, TrainOptions, train, validate};
 use graspbed::affordance::learned::weights::WeightsError;
 use graspbed::affordance::learned::{Learned, shipped_weights_path};
 use graspbed::affordance::model::{Model, SpecError};
@@ -125,6 +125,32 @@ fn a_short_training_run_lowers_the_loss_and_is_deterministic() {
         std::fs::read(dir.join("d.safetensors")).unwrap(),
         "the seed has no effect"
     );
+    // Full shapes repeated 4 times: an epoch visits 4 x 2 full shapes and 4 views.
+    let steps_per_epoch = |full_repeats: usize| {
+        let mut steps = 0;
+        let repeated = TrainOptions {
+            full_repeats,
+            batch: 1,
+            ..options("e.safetensors", 1)
+        };
+        train(&clouds, &[], &repeated, &mut |p| {
+            if let Progress::Start {
+                steps_per_epoch, ..
+            } = p
+            {
+                steps = steps_per_epoch;
+            }
+        })
+        .unwrap();
+        steps
+    };
+    assert_eq!(steps_per_epoch(1), 6);
+    assert_eq!(steps_per_epoch(4), 12);
+    let zero = TrainOptions {
+        full_repeats: 0,
+        ..options("f.safetensors", 1)
+    };
+    assert!(train(&clouds, &[], &zero, &mut |_| {}).is_err());
 }
 
 /// The small regenerated set of `shipped_weights_reproduce_their_recorded_metrics` and the

@@ -14,6 +14,8 @@ pub struct TrainArgs {
     pub epochs: usize,
     /// Seed.
     pub seed: u64,
+    /// Visits of each full shape per epoch.
+    pub full_repeats: usize,
     /// Draw a progress bar (a terminal).
     pub show_progress: bool,
 }
@@ -73,17 +75,19 @@ pub fn run_train(args: &TrainArgs) -> Result<String, TrainCommandError> {
     let mut options = TrainOptions {
         epochs: args.epochs,
         seed: args.seed,
+        full_repeats: args.full_repeats,
         out: args.out.clone(),
         ..TrainOptions::default()
     };
     options.notes.insert(
         "command".into(),
         format!(
-            "graspbed train --data {} --out {} --epochs {} --seed {}",
+            "graspbed train --data {} --out {} --epochs {} --seed {} --full-repeats {}",
             args.data.display(),
             args.out.display(),
             args.epochs,
-            args.seed
+            args.seed,
+            args.full_repeats
         ),
     );
     options.notes.insert(

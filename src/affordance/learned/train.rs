@@ -44,6 +44,9 @@ pub struct TrainOptions {
     pub batch: usize,
     /// Points scored per cloud per step (a random subset; the patches use the whole cloud).
     pub points: usize,
+    /// Visits of each full shape per epoch (partial views are visited once): a `graspbed
+    /// gen` dataset holds one full shape per `views x poses` partial views.
+    pub full_repeats: usize,
     /// Peak AdamW learning rate (cosine-decayed to 5 % of it).
     pub learning_rate: f64,
     /// The architecture.
@@ -63,6 +66,7 @@ impl Default for TrainOptions {
             seed: 0,
             batch: 8,
             points: 1024,
+            full_repeats: 1,
             learning_rate: 1e-3,
             config: Config::default(),
             max_steps: None,
@@ -175,9 +179,10 @@ pub fn train(
 ) -> Result<TrainReport, TrainError> {
     let cfg = &options.config;
     cfg.check().map_err(TrainError::Options)?;
-    if options.batch == 0 || options.points == 0 || options.epochs == 0 {
+    if options.batch == 0 || options.points == 0 || options.epochs == 0 || options.full_repeats == 0
+    {
         return Err(TrainError::Options(
-            "epochs, batch and points must be at least 1".into(),
+            "epochs, batch, points and full repeats must be at least 1".into(),
         ));
     }
     let min_points = cfg.centres.max(cfg.neighbours);
@@ -222,7 +227,18 @@ pub fn train(
         },
     )?;
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed ^ 0x7261_696e_5f64_6174);
-    let steps_per_epoch = usable.len().div_ceil(options.batch);
+    // One epoch's visits: every partial view once, every full shape `full_repeats` times.
+    let visits: Vec<usize> = (0..usable.len())
+        .flat_map(|i| {
+            let n = if usable[i].full {
+                options.full_repeats
+            } else {
+                1
+            };
+            std::iter::repeat_n(i, n)
+        })
+        .collect();
+    let steps_per_epoch = visits.len().div_ceil(options.batch);
     let total_steps = options
         .max_steps
         .unwrap_or(usize::MAX)
@@ -242,7 +258,7 @@ pub fn train(
     let mut step = 0usize;
     let mut history = Vec::new();
     'epochs: for epoch in 1..=options.epochs {
-        let mut order: Vec<usize> = (0..usable.len()).collect();
+        let mut order = visits.clone();
         shuffle(&mut order, &mut rng);
         let mut losses = Vec::new();
         for chunk in order.chunks(options.batch) {
