@@ -117,7 +117,8 @@ impl ConvexParts {
 const CONVEX_VOLUME_RATIO: f64 = 0.995;
 
 fn compute(mesh: &TriangleMesh, params: &DecompositionParams) -> ConvexParts {
-    let hull = parry3d::transformation::convex_hull(&mesh.vertices);
+    // Meshes are checked for volume when loaded; a hull that still fails is left to VHACD.
+    let hull = parry3d::transformation::try_convex_hull(&mesh.vertices).unwrap_or_default();
     let hull_mesh = TriangleMesh {
         vertices: hull.0.clone(),
         triangles: hull.1.clone(),
@@ -174,7 +175,27 @@ pub fn simplify_hull(
     }
     while chosen.len() < vertices.len() {
         let subset: Vec<Vector> = chosen.iter().map(|&i| vertices[i]).collect();
-        let simplified = parry3d::transformation::convex_hull(&subset);
+        // A needle-like hull can have the same two vertices extreme along every axis: fewer
+        // than three points span no hull yet, so grow the subset by the vertex farthest
+        // from it first.
+        let Ok(simplified) = parry3d::transformation::try_convex_hull(&subset) else {
+            let far = (0..vertices.len())
+                .filter(|i| !chosen.contains(i))
+                .max_by(|&a, &b| {
+                    let d = |i: usize| {
+                        subset
+                            .iter()
+                            .map(|p| p.distance(vertices[i]))
+                            .fold(f32::INFINITY, f32::min)
+                    };
+                    d(a).total_cmp(&d(b))
+                });
+            match far {
+                Some(i) => chosen.push(i),
+                None => break,
+            }
+            continue;
+        };
         let (worst, distance) = farthest_outside(&simplified, vertices);
         if distance <= tolerance {
             return simplified;
@@ -427,6 +448,26 @@ mod tests {
             exact,
             "0 keeps the exact hull"
         );
+    }
+
+    #[test]
+    fn a_needle_whose_ends_are_extreme_along_every_axis_simplifies_without_panicking() {
+        // Along the diagonal, the two end points are the extremes in x, y and z.
+        let mut points = vec![Vector::ZERO, Vector::splat(0.1)];
+        let (u, w) = (
+            Vector::new(1.0, -1.0, 0.0).normalize(),
+            Vector::new(1.0, 1.0, -2.0).normalize(),
+        );
+        for k in 1..10 {
+            let t = k as f32 / 10.0;
+            for (a, b) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)] {
+                points.push(Vector::splat(0.1 * t) + (u * a + w * b) * 1e-3);
+            }
+        }
+        let exact = parry3d::transformation::convex_hull(&points);
+        assert!(exact.0.len() > 8);
+        let simplified = simplify_hull(exact.clone(), 1e-4);
+        assert!(simplified.0.len() >= 4 && simplified.0.iter().all(|v| exact.0.contains(v)));
     }
 
     #[test]
