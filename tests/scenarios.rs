@@ -497,3 +497,73 @@ fn fixed_props_need_a_pose_cannot_be_the_target_and_run() {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+/// A policy that panics on every other trial (when the observed cloud's first point lies
+/// above its mean height) and otherwise grasps like `antipodal`: a bug inside a trial.
+struct PanicsSometimes(Box<dyn graspbed::grasp::policy::GraspPolicy>);
+
+impl graspbed::grasp::policy::GraspPolicy for PanicsSometimes {
+    fn name(&self) -> &'static str {
+        "panics_sometimes"
+    }
+
+    fn plan(
+        &self,
+        observation: &graspbed::grasp::policy::Observation,
+        gripper: &graspbed::grasp::geometry::GripperGeometry,
+        rng: &mut rand_chacha::ChaCha8Rng,
+    ) -> Result<Vec<graspbed::grasp::policy::PlannedGrasp>, graspbed::grasp::policy::PolicyError>
+    {
+        let p = observation.points;
+        let mean = p.iter().map(|q| q[2]).sum::<f32>() / p.len() as f32;
+        if p[0][2] > mean {
+            panic!("a bug in the planner");
+        }
+        self.0.plan(observation, gripper, rng)
+    }
+}
+
+#[test]
+fn a_trial_that_panics_is_recorded_as_crashed_and_the_run_goes_on() {
+    use graspbed::run::episode::ScenarioAssets;
+    use graspbed::run::runner::{Cell, CellKey, ModelPool, RunPlan, run_cells};
+    let scenario =
+        graspbed::run::scenario::Scenario::load(&repo("scenarios/mug_handle.toml")).unwrap();
+    let assets = ScenarioAssets::load(scenario).unwrap();
+    let antipodal = graspbed::grasp::policy::policy_by_name("antipodal").unwrap();
+    let cell = Cell {
+        key: CellKey {
+            scenario: "mug_handle".into(),
+            policy: "panics_sometimes".into(),
+            model: "oracle".into(),
+        },
+        policy: Box::new(PanicsSometimes(antipodal)),
+        model: ModelPool::default().get("oracle").unwrap(),
+    };
+    let cells = [cell];
+    let plan = RunPlan {
+        assets: &assets,
+        cells: &cells,
+        trials: 8,
+        owns: &|_| true,
+    };
+    let result = run_cells(&plan, &indicatif::ProgressBar::hidden()).remove(0);
+    assert_eq!(result.trials.len(), 8, "every trial has its record");
+    let crashed = result
+        .trials
+        .iter()
+        .filter(|t| t.score.failure == Some(graspbed::grasp::TaskFailure::Crashed))
+        .count();
+    let held = result.trials.iter().filter(|t| t.score.held).count();
+    assert!(crashed >= 1 && held >= 1, "{crashed} crashed, {held} held");
+    for t in &result.trials {
+        if t.score.failure == Some(graspbed::grasp::TaskFailure::Crashed) {
+            let error = t.error.as_deref().unwrap_or_default();
+            assert!(error.contains("a bug in the planner"), "{error}");
+        }
+    }
+    assert_eq!(
+        result.summary.failures.get("Crashed").copied(),
+        Some(crashed)
+    );
+}

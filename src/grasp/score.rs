@@ -19,6 +19,9 @@ pub enum TaskFailure {
     Physical(FailureCause),
     /// Held, but the contacts missed the instructed region.
     WrongRegion,
+    /// The trial's code panicked (a bug in graspbed or in its physics engine): the trial is
+    /// recorded with the panic's message and the run goes on.
+    Crashed,
 }
 
 impl TaskFailure {
@@ -29,13 +32,14 @@ impl TaskFailure {
             TaskFailure::NoGraspFound => "NoGraspFound",
             TaskFailure::Physical(c) => c.name(),
             TaskFailure::WrongRegion => "WrongRegion",
+            TaskFailure::Crashed => "Crashed",
         }
     }
 
     /// Every cause's name, for checking what a scenario expects.
     pub fn all_names() -> Vec<&'static str> {
         use FailureCause::*;
-        let mut out = vec!["ModelError", "NoGraspFound", "WrongRegion"];
+        let mut out = vec!["ModelError", "NoGraspFound", "WrongRegion", "Crashed"];
         out.extend(
             [
                 CollisionAtStart,

@@ -207,8 +207,40 @@ struct Observed {
 }
 
 /// Runs trial `index` of the scenario with `policy` and `model`; `capture` keeps the view for
-/// a picture.
+/// a picture. A panic inside the trial (a bug in graspbed, rapier or parry) does not end the
+/// run: the trial is recorded as [`TaskFailure::Crashed`] with the panic's message.
 pub fn run_episode(
+    assets: &ScenarioAssets,
+    policy: &dyn GraspPolicy,
+    model: &Model,
+    index: usize,
+    capture: bool,
+) -> (TrialRecord, Option<Capture>) {
+    let start = Instant::now();
+    let run = std::panic::AssertUnwindSafe(|| episode(assets, policy, model, index, capture));
+    std::panic::catch_unwind(run).unwrap_or_else(|payload| {
+        let message = payload
+            .downcast_ref::<&str>()
+            .map(|m| m.to_string())
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "no message".into());
+        let record = TrialRecord {
+            trial: index,
+            seed: trial_seed(&assets.scenario, index),
+            observed_points: 0,
+            executed: None,
+            score: score_unexecuted(TaskFailure::Crashed),
+            error: Some(format!("the trial panicked: {message}")),
+            timings: Timings {
+                total_ms: start.elapsed().as_secs_f64() * 1e3,
+                ..Timings::default()
+            },
+        };
+        (record, None)
+    })
+}
+
+fn episode(
     assets: &ScenarioAssets,
     policy: &dyn GraspPolicy,
     model: &Model,
