@@ -11,6 +11,7 @@ pub mod affordance;
 pub mod asset;
 pub mod grasp;
 pub mod io;
+pub mod panic;
 pub mod run;
 pub mod sensor;
 pub mod sim;

@@ -21,7 +21,6 @@
 //! symbolic, 8 such clouds in 4.0 ms against 7.2 ms, and making a plan costs about 0.6 ms.
 
 use std::collections::{BTreeMap, HashMap};
-use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
@@ -216,17 +215,10 @@ impl OnnxModel {
 
 /// Runs `f`, turning both its errors and a panic inside tract into a message.
 fn guard<T>(f: impl FnOnce() -> TractResult<T>) -> Result<T, String> {
-    match catch_unwind(AssertUnwindSafe(f)) {
+    match crate::panic::catch(f) {
         Ok(Ok(v)) => Ok(v),
         Ok(Err(e)) => Err(format!("{e:#}")),
-        Err(panic) => Err(format!(
-            "the ONNX engine panicked: {}",
-            panic
-                .downcast_ref::<String>()
-                .map(String::as_str)
-                .or_else(|| panic.downcast_ref::<&str>().copied())
-                .unwrap_or("no message")
-        )),
+        Err(message) => Err(format!("the ONNX engine panicked: {message}")),
     }
 }
 

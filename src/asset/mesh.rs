@@ -341,9 +341,12 @@ fn load_with_mesh_loader(path: &Path) -> Result<TriangleMesh, AssetError> {
             .unwrap_or_default()
             .to_ascii_lowercase(),
     );
-    let scene = std::panic::catch_unwind(|| loader.load_from_slice(&bytes, &lower))
-        .map_err(|_| {
-            AssetError::parse(path, "the mesh reader failed on this file (corrupt mesh?)")
+    let scene = crate::panic::catch(|| loader.load_from_slice(&bytes, &lower))
+        .map_err(|message| {
+            AssetError::parse(
+                path,
+                format!("the mesh reader failed on this file (corrupt mesh?): {message}"),
+            )
         })?
         .map_err(|e| AssetError::parse(path, e.to_string()))?;
     let mut mesh = TriangleMesh::default();

@@ -326,8 +326,16 @@ impl ObjectAsset {
     ) -> Result<ObjectAsset, AssetError> {
         let stats = mesh.stats();
         let warnings = mesh.warnings(&stats);
-        let parts =
-            ConvexParts::of_mesh(&mesh, &options.decomposition, options.cache_dir.as_deref())?;
+        let parts = crate::panic::catch(|| {
+            ConvexParts::of_mesh(&mesh, &options.decomposition, options.cache_dir.as_deref())
+        })
+        .map_err(|message| {
+            AssetError::invalid(
+                source,
+                "mesh",
+                format!("the convex decomposition failed on this mesh: {message}"),
+            )
+        })??;
         let collision = parts.to_shape().ok_or_else(|| {
             AssetError::invalid(
                 source,

@@ -217,27 +217,23 @@ pub fn run_episode(
     capture: bool,
 ) -> (TrialRecord, Option<Capture>) {
     let start = Instant::now();
-    let run = std::panic::AssertUnwindSafe(|| episode(assets, policy, model, index, capture));
-    std::panic::catch_unwind(run).unwrap_or_else(|payload| {
-        let message = payload
-            .downcast_ref::<&str>()
-            .map(|m| m.to_string())
-            .or_else(|| payload.downcast_ref::<String>().cloned())
-            .unwrap_or_else(|| "no message".into());
-        let record = TrialRecord {
-            trial: index,
-            seed: trial_seed(&assets.scenario, index),
-            observed_points: 0,
-            executed: None,
-            score: score_unexecuted(TaskFailure::Crashed),
-            error: Some(format!("the trial panicked: {message}")),
-            timings: Timings {
-                total_ms: start.elapsed().as_secs_f64() * 1e3,
-                ..Timings::default()
-            },
-        };
-        (record, None)
-    })
+    crate::panic::catch(|| episode(assets, policy, model, index, capture)).unwrap_or_else(
+        |message| {
+            let record = TrialRecord {
+                trial: index,
+                seed: trial_seed(&assets.scenario, index),
+                observed_points: 0,
+                executed: None,
+                score: score_unexecuted(TaskFailure::Crashed),
+                error: Some(format!("the trial panicked: {message}")),
+                timings: Timings {
+                    total_ms: start.elapsed().as_secs_f64() * 1e3,
+                    ..Timings::default()
+                },
+            };
+            (record, None)
+        },
+    )
 }
 
 fn episode(
