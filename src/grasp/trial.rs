@@ -314,8 +314,8 @@ impl Trial<'_> {
         }
         self.world.add_gripper(gripper.clone(), pre, opening);
 
-        // Approach along the approach axis, fingers open and held rigidly (both ends are
-        // clear of the table and the rotation is fixed, so the path is too).
+        // Approach along the approach axis, fingers open, by default with the hand rigid
+        // (both ends are clear of the table and the rotation is fixed, so the path is too).
         let physics = &mut self.world.physics;
         if let Some(g) = self.world.gripper.as_mut() {
             g.set_rigid(physics, c.rigid_approach);

@@ -236,9 +236,9 @@ impl GripperInstance {
     /// An open hand moving through free space is what a position-controlled hand held at
     /// its stops is: rigid. Simulating its fingers on motorised joints there costs about as
     /// much as the object resting on the table (two 6-row joint constraints per solver
-    /// iteration) and changes nothing, so a trial approaches with a rigid hand and turns
-    /// the fingers compliant when they start to close. A rigid hand pushes what it bumps
-    /// like the kinematic base does.
+    /// iteration) and changed no hold rate measurably (docs/trial.md), so a trial approaches
+    /// with a rigid hand and turns the fingers compliant when they start to close. A rigid
+    /// hand pushes what it bumps like the kinematic base does.
     pub fn set_rigid(&mut self, physics: &mut PhysicsWorld, rigid: bool) {
         if rigid == self.rigid_offsets.is_some() {
             return;
