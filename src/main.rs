@@ -638,7 +638,20 @@ fn run(cli: Cli, text: &mut String) -> Result<()> {
                     "sharded run: join the shard folders with `graspbed gen-merge DIR...`"
                 );
             }
-            Ok(())
+            for f in &report.failed {
+                eprintln!(
+                    "error: {} ({}) crashed, {} sample(s) not written: {}",
+                    f.shape_id, f.job, f.missing, f.message
+                );
+            }
+            if report.failed.is_empty() {
+                Ok(())
+            } else {
+                Err(anyhow::anyhow!(
+                    "{} job(s) crashed (listed above); every other sample was written and merged",
+                    report.failed.len()
+                ))
+            }
         }
         Command::GenMerge { dirs, out: target } => {
             let target = target.unwrap_or_else(|| dirs[0].clone());

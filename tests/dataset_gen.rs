@@ -302,3 +302,55 @@ fn render_writes_every_format_and_refuses_bad_arguments() {
         "no object folders",
     );
 }
+
+/// Panics in the second pose of the knife: the job a crash in physics or rendering would be.
+fn crash_one_pose(shape_id: &str, pose: usize) {
+    if shape_id == "knife_000" && pose == 1 {
+        panic!("injected crash in {shape_id} pose {pose}");
+    }
+}
+
+#[test]
+fn a_crashing_job_is_reported_and_the_rest_of_the_dataset_is_written() {
+    use graspbed::run::dataset::{GenOptions, Split, generate};
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let options = |out: &Path, hook: Option<fn(&str, usize)>| GenOptions {
+        objects: OBJECTS[..2].iter().map(|o| repo.join(o)).collect(),
+        out: out.to_path_buf(),
+        views: 2,
+        poses: 2,
+        points: 256,
+        seed: 5,
+        split: Split::Unseen,
+        on_pose_job: hook,
+        ..GenOptions::default()
+    };
+    let crashed = temp_dir("gen-crash");
+    let report = generate(&options(&crashed, Some(crash_one_pose)), &|_, _| {}).unwrap();
+    assert_eq!(report.failed.len(), 1, "{:?}", report.failed);
+    let f = &report.failed[0];
+    assert_eq!(
+        (f.shape_id.as_str(), f.job.as_str()),
+        ("knife_000", "pose 1")
+    );
+    assert_eq!(f.missing, 2);
+    assert!(f.message.contains("injected crash"), "{}", f.message);
+    // 2 instances x (full shape + 2 poses x 2 views) = 10 samples, less the crashed pose's 2.
+    assert_eq!(report.written + report.dropped_views, 8);
+    let written = files(&crashed);
+    assert!(
+        written.contains_key("partial_test_data.pkl"),
+        "merged anyway"
+    );
+    assert!(!written.keys().any(|k| k.contains("knife_000/view_1_")));
+    assert!(written.keys().any(|k| k.contains("knife_000/view_0_")));
+
+    // Rerun without the crash: only the missing samples are rendered, and the folder is
+    // byte-identical to a run that never crashed.
+    let again = generate(&options(&crashed, None), &|_, _| {}).unwrap();
+    assert!(again.failed.is_empty());
+    assert_eq!(again.written + again.dropped_views, 2);
+    let clean = temp_dir("gen-clean");
+    generate(&options(&clean, None), &|_, _| {}).unwrap();
+    assert!(files(&crashed) == files(&clean));
+}

@@ -425,6 +425,10 @@ pub struct GenOptions {
     pub cap: ViewCap,
     /// A view that sees fewer object pixels than this is dropped.
     pub min_object_pixels: usize,
+    /// Called with (shape id, pose index) as each pose's job starts; tests use it to make a
+    /// job panic and check that the run records it and goes on.
+    #[doc(hidden)]
+    pub on_pose_job: Option<fn(&str, usize)>,
 }
 
 impl Default for GenOptions {
@@ -444,6 +448,7 @@ impl Default for GenOptions {
             fov_y_deg: crate::sensor::camera::DEFAULT_FOV_Y_DEG,
             cap: ViewCap::default(),
             min_object_pixels: 64,
+            on_pose_job: None,
         }
     }
 }
@@ -481,6 +486,23 @@ pub struct GenReport {
     pub skipped: usize,
     /// Views dropped because the object was (nearly) out of sight.
     pub dropped_views: usize,
+    /// Jobs that panicked (in physics, rendering or sampling), sorted: their samples are
+    /// missing and everything else was written.
+    #[serde(default)]
+    pub failed: Vec<GenFailure>,
+}
+
+/// A generation job that panicked.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Eq, PartialOrd, Ord)]
+pub struct GenFailure {
+    /// The instance.
+    pub shape_id: String,
+    /// Which of its jobs: `full shape` or `pose N`.
+    pub job: String,
+    /// Samples of the job left unwritten.
+    pub missing: usize,
+    /// The panic's message.
+    pub message: String,
 }
 
 /// One instance of the dataset.
@@ -584,6 +606,19 @@ pub fn generate(
         AtomicUsize::new(0),
     );
     let tick = |n: usize| progress(done.fetch_add(n, Ordering::Relaxed) + n, total);
+    let failed = std::sync::Mutex::new(Vec::new());
+    let record = |inst: &Instance, job: String, missing: usize, message: String| {
+        let failure = GenFailure {
+            shape_id: inst.asset.name.clone(),
+            job,
+            missing,
+            message,
+        };
+        failed
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .push(failure);
+    };
     let cache = MeshBvhCache::new();
 
     // Full shapes and metadata: one job per instance.
@@ -613,7 +648,10 @@ pub fn generate(
             let path = options.out.join(sample_path(inst.part, id, None));
             if path.is_file() {
                 skipped.fetch_add(1, Ordering::Relaxed);
-            } else {
+                tick(1);
+                return Ok(());
+            }
+            let job = crate::panic::catch(|| -> Result<(), GenError> {
                 let cloud = sample_surface(
                     &inst.asset,
                     options.points,
@@ -632,9 +670,16 @@ pub fn generate(
                 arrays.extend(normalized_arrays(&cloud, &t));
                 io::write_array_npz(&path, &arrays)?;
                 written.fetch_add(1, Ordering::Relaxed);
-            }
+                Ok(())
+            });
             tick(1);
-            Ok(())
+            match job {
+                Ok(result) => result,
+                Err(message) => {
+                    record(inst, "full shape".into(), 1, message);
+                    Ok(())
+                }
+            }
         })?;
 
     // Partial views: one job per (instance, pose), sharing the settled world and its scene.
@@ -661,76 +706,97 @@ pub fn generate(
             if todo.is_empty() {
                 return Ok(());
             }
-            let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(
-                options.seed,
-                &[id, "pose", &pose_index.to_string()],
-            ));
-            let drop = drop_pose(&inst.asset, pose_index, &mut rng);
-            let mut world = WorldBuilder::new(SimParams::default())
-                .object(inst.asset.clone(), drop)
-                .build();
-            world.settle(2.0);
-            let scene = RenderScene::of_world(&world, &cache);
-            let object_pose = world.object_pose(0);
-            let (lo, hi) = inst.asset.mesh.aabb();
-            let centre = object_pose.transform_point((lo + hi) / 2.0);
-            for v in todo {
-                let view_id = &view_ids[v];
-                let mut view_rng =
-                    ChaCha8Rng::seed_from_u64(derive_seed(options.seed, &[id, "view", view_id]));
-                let eye = view_on_cap(centre, &mut view_rng, &options.cap);
-                let camera = CameraBuilder::new(options.width, options.height)
-                    .fov_y_degrees(options.fov_y_deg)
-                    .look_at(eye, centre, Vector::Z)
-                    .build()
-                    .map_err(|e| GenError::Options(format!("camera: {e}")))?;
-                let noisy = match scene.render_noisy_near(
-                    &camera,
-                    &options.noise,
-                    derive_seed(options.seed, &[id, "noise", view_id]),
-                    |t| t == HitTarget::Object(0),
-                ) {
-                    Ok(f) => f,
-                    Err(_) => {
+            // Views finished (written or dropped) before a panic, if one comes.
+            let mut finished = 0usize;
+            let job = crate::panic::catch(|| -> Result<(), GenError> {
+                if let Some(hook) = options.on_pose_job {
+                    hook(id, pose_index);
+                }
+                let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(
+                    options.seed,
+                    &[id, "pose", &pose_index.to_string()],
+                ));
+                let drop = drop_pose(&inst.asset, pose_index, &mut rng);
+                let mut world = WorldBuilder::new(SimParams::default())
+                    .object(inst.asset.clone(), drop)
+                    .build();
+                world.settle(2.0);
+                let scene = RenderScene::of_world(&world, &cache);
+                let object_pose = world.object_pose(0);
+                let (lo, hi) = inst.asset.mesh.aabb();
+                let centre = object_pose.transform_point((lo + hi) / 2.0);
+                for &v in &todo {
+                    let view_id = &view_ids[v];
+                    let mut view_rng = ChaCha8Rng::seed_from_u64(derive_seed(
+                        options.seed,
+                        &[id, "view", view_id],
+                    ));
+                    let eye = view_on_cap(centre, &mut view_rng, &options.cap);
+                    let camera = CameraBuilder::new(options.width, options.height)
+                        .fov_y_degrees(options.fov_y_deg)
+                        .look_at(eye, centre, Vector::Z)
+                        .build()
+                        .map_err(|e| GenError::Options(format!("camera: {e}")))?;
+                    let noisy = match scene.render_noisy_near(
+                        &camera,
+                        &options.noise,
+                        derive_seed(options.seed, &[id, "noise", view_id]),
+                        |t| t == HitTarget::Object(0),
+                    ) {
+                        Ok(f) => f,
+                        Err(_) => {
+                            dropped.fetch_add(1, Ordering::Relaxed);
+                            finished += 1;
+                            tick(1);
+                            continue;
+                        }
+                    };
+                    let seen = noisy.object_cloud(0, &inst.asset);
+                    if seen.len() < options.min_object_pixels {
                         dropped.fetch_add(1, Ordering::Relaxed);
+                        finished += 1;
                         tick(1);
                         continue;
                     }
-                };
-                let seen = noisy.object_cloud(0, &inst.asset);
-                if seen.len() < options.min_object_pixels {
-                    dropped.fetch_add(1, Ordering::Relaxed);
+                    let cloud = seen.sample(
+                        options.points,
+                        SamplingMethod::Farthest,
+                        derive_seed(options.seed, &[id, "sample", view_id]),
+                    );
+                    let (normalized, t) = cloud.normalized();
+                    let sample = NpzSample {
+                        cloud: &normalized,
+                        category: inst.category,
+                        intrinsics: camera.intrinsics.matrix(),
+                        camera_pose: camera_matrix(&camera.pose),
+                    };
+                    let mut arrays = sample
+                        .to_arrays()
+                        .map_err(|e| GenError::Options(e.to_string()))?;
+                    arrays.extend(normalized_arrays(&cloud, &t));
+                    arrays.push((
+                        "object_pose",
+                        NpyArray::from_matrix(&camera_matrix(&object_pose)),
+                    ));
+                    io::write_array_npz(
+                        &options.out.join(sample_path(inst.part, id, Some(view_id))),
+                        &arrays,
+                    )?;
+                    written.fetch_add(1, Ordering::Relaxed);
+                    finished += 1;
                     tick(1);
-                    continue;
                 }
-                let cloud = seen.sample(
-                    options.points,
-                    SamplingMethod::Farthest,
-                    derive_seed(options.seed, &[id, "sample", view_id]),
-                );
-                let (normalized, t) = cloud.normalized();
-                let sample = NpzSample {
-                    cloud: &normalized,
-                    category: inst.category,
-                    intrinsics: camera.intrinsics.matrix(),
-                    camera_pose: camera_matrix(&camera.pose),
-                };
-                let mut arrays = sample
-                    .to_arrays()
-                    .map_err(|e| GenError::Options(e.to_string()))?;
-                arrays.extend(normalized_arrays(&cloud, &t));
-                arrays.push((
-                    "object_pose",
-                    NpyArray::from_matrix(&camera_matrix(&object_pose)),
-                ));
-                io::write_array_npz(
-                    &options.out.join(sample_path(inst.part, id, Some(view_id))),
-                    &arrays,
-                )?;
-                written.fetch_add(1, Ordering::Relaxed);
-                tick(1);
+                Ok(())
+            });
+            match job {
+                Ok(result) => result,
+                Err(message) => {
+                    let missing = todo.len() - finished;
+                    tick(missing);
+                    record(inst, format!("pose {pose_index}"), missing, message);
+                    Ok(())
+                }
             }
-            Ok(())
         })?;
 
     let report = GenReport {
@@ -738,6 +804,13 @@ pub fn generate(
         written: written.into_inner(),
         skipped: skipped.into_inner(),
         dropped_views: dropped.into_inner(),
+        failed: {
+            let mut f = failed
+                .into_inner()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            f.sort();
+            f
+        },
     };
     if options.shard.count == 1 {
         merge(&options.out, std::slice::from_ref(&options.out))?;
