@@ -205,6 +205,11 @@ enum Command {
         /// point subset): a dataset holds one full shape per 32 partial views.
         #[arg(long, default_value_t = 1)]
         full_repeats: usize,
+        /// Tilt each full shape by up to this many degrees off the vertical (in a random
+        /// direction, then turn it about z) when it is visited; partial views are only turned
+        /// about z, as the camera sees objects upright in their stable poses.
+        #[arg(long, default_value_t = 0.0)]
+        full_tilt: f32,
     },
     /// Resolve instructions to affordance labels: one JSON object per text.
     Resolve {
@@ -693,6 +698,7 @@ fn run(cli: Cli, text: &mut String) -> Result<()> {
             epochs,
             seed,
             full_repeats,
+            full_tilt,
         } => {
             let args = run::train::TrainArgs {
                 data,
@@ -700,6 +706,7 @@ fn run(cli: Cli, text: &mut String) -> Result<()> {
                 epochs,
                 seed,
                 full_repeats,
+                full_tilt_deg: full_tilt,
                 show_progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
             };
             out_str!(out, "{}", run::train::run_train(&args)?);

@@ -151,6 +151,33 @@ fn a_short_training_run_lowers_the_loss_and_is_deterministic() {
         ..options("f.safetensors", 1)
     };
     assert!(train(&clouds, &[], &zero, &mut |_| {}).is_err());
+    // Tilted full shapes: other weights than upright ones, the same for the same seed, and
+    // tilts beyond 180 degrees (or NaN) are refused.
+    let tilt = |name: &str, full_tilt: f32| TrainOptions {
+        full_tilt,
+        ..options(name, 3)
+    };
+    train(
+        &clouds,
+        &clouds[..2],
+        &tilt("g.safetensors", 2.0),
+        &mut |_| {},
+    )
+    .unwrap();
+    train(
+        &clouds,
+        &clouds[..2],
+        &tilt("h.safetensors", 2.0),
+        &mut |_| {},
+    )
+    .unwrap();
+    let g = std::fs::read(dir.join("g.safetensors")).unwrap();
+    assert_eq!(g, std::fs::read(dir.join("h.safetensors")).unwrap());
+    assert_ne!(g, std::fs::read(dir.join("b.safetensors")).unwrap());
+    for bad in [-0.1, 3.2, f32::NAN] {
+        let e = train(&clouds, &[], &tilt("i.safetensors", bad), &mut |_| {}).unwrap_err();
+        assert!(e.to_string().contains("180 degrees"), "{e}");
+    }
 }
 
 /// The small regenerated set of `shipped_weights_reproduce_their_recorded_metrics` and the

@@ -16,6 +16,8 @@ pub struct TrainArgs {
     pub seed: u64,
     /// Visits of each full shape per epoch.
     pub full_repeats: usize,
+    /// Largest tilt off the vertical of a full shape's augmentation, degrees.
+    pub full_tilt_deg: f32,
     /// Draw a progress bar (a terminal).
     pub show_progress: bool,
 }
@@ -76,18 +78,20 @@ pub fn run_train(args: &TrainArgs) -> Result<String, TrainCommandError> {
         epochs: args.epochs,
         seed: args.seed,
         full_repeats: args.full_repeats,
+        full_tilt: args.full_tilt_deg.to_radians(),
         out: args.out.clone(),
         ..TrainOptions::default()
     };
     options.notes.insert(
         "command".into(),
         format!(
-            "graspbed train --data {} --out {} --epochs {} --seed {} --full-repeats {}",
+            "graspbed train --data {} --out {} --epochs {} --seed {} --full-repeats {} --full-tilt {}",
             args.data.display(),
             args.out.display(),
             args.epochs,
             args.seed,
-            args.full_repeats
+            args.full_repeats,
+            args.full_tilt_deg
         ),
     );
     options.notes.insert(

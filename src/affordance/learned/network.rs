@@ -237,6 +237,35 @@ pub struct Batch {
     pub prior: Option<Tensor>,
 }
 
+/// A rotation matrix, row by row, applied to a batch's cloud.
+pub type Rotation = [[f32; 3]; 3];
+
+/// The identity rotation.
+pub const IDENTITY: Rotation = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+
+/// The rotation by `angle` radians about z (up stays up).
+pub fn about_z(angle: f32) -> Rotation {
+    let (s, c) = angle.sin_cos();
+    [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+}
+
+/// The rotation by `angle` radians about the horizontal axis at `heading` radians from x,
+/// followed by `yaw` radians about z: a cloud tilted off the vertical, then turned.
+pub fn tilted(yaw: f32, heading: f32, angle: f32) -> Rotation {
+    let (hs, hc) = heading.sin_cos();
+    let (x, y) = (hc, hs);
+    let (s, c) = angle.sin_cos();
+    let t = 1.0 - c;
+    // Rodrigues' formula for the unit axis (x, y, 0).
+    let tilt = [
+        [c + t * x * x, t * x * y, s * y],
+        [t * x * y, c + t * y * y, -s * x],
+        [-s * y, s * x, c],
+    ];
+    let z = about_z(yaw);
+    [0, 1, 2].map(|i| [0, 1, 2].map(|j| (0..3).map(|k| z[i][k] * tilt[k][j]).sum()))
+}
+
 impl Batch {
     /// Builds the tensors. `clouds[b]` gives the patches and the S points to score (all clouds
     /// must share G, K and S); `examples` pairs a cloud index with a label channel; `prior`
@@ -244,7 +273,7 @@ impl Batch {
     pub fn new(
         clouds: &[CloudRef],
         examples: &[(usize, usize)],
-        rotation: &[f32],
+        rotation: &[Rotation],
         prior: Option<Vec<f32>>,
     ) -> Result<Batch> {
         let dev = Device::Cpu;
@@ -260,10 +289,11 @@ impl Batch {
             if patches.centres.len() != g || patches.k != k || ids.len() != s {
                 candle_core::bail!("clouds of one batch must have the same patch and point counts");
             }
-            // A rotation about z (up stays up): the augmentation, and the identity at inference.
-            let a = rotation.get(ci).copied().unwrap_or(0.0);
-            let (sn, cs) = a.sin_cos();
-            let rot = |p: &[f32; 3]| [cs * p[0] - sn * p[1], sn * p[0] + cs * p[1], p[2]];
+            // The augmentation's rotation; the identity at inference.
+            let r = rotation.get(ci).copied().unwrap_or(IDENTITY);
+            let rot = |p: &[f32; 3]| {
+                [0, 1, 2].map(|row| r[row][0] * p[0] + r[row][1] * p[1] + r[row][2] * p[2])
+            };
             for o in &patches.offsets {
                 offsets.extend(rot(o));
             }
@@ -457,6 +487,37 @@ mod tests {
     /// the loss still falls (the decoder alone fits from xyz): every trainable tensor must get
     /// a gradient.
     #[test]
+    fn tilted_rotations_are_rotations_that_tilt_the_vertical_by_the_angle() {
+        let apply = |r: &Rotation, p: [f32; 3]| {
+            [0, 1, 2].map(|row| r[row][0] * p[0] + r[row][1] * p[1] + r[row][2] * p[2])
+        };
+        let dot = |a: [f32; 3], b: [f32; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        for (yaw, heading, angle) in [(0.0, 0.0, 0.0), (0.3, 1.1, 0.7), (5.0, 4.0, 3.1)] {
+            let r = tilted(yaw, heading, angle);
+            for i in 0..3 {
+                for j in 0..3 {
+                    let (a, b) = ([0, 1, 2].map(|k| r[k][i]), [0, 1, 2].map(|k| r[k][j]));
+                    assert!(
+                        (dot(a, b) - (i == j) as u8 as f32).abs() < 1e-5,
+                        "orthonormal"
+                    );
+                }
+            }
+            let up = apply(&r, [0.0, 0.0, 1.0]);
+            assert!((up[2] - angle.cos()).abs() < 1e-5, "z tilts by the angle");
+            // The tilt turns about the horizontal axis at `heading`, then the yaw about z.
+            let axis = [heading.cos(), heading.sin(), 0.0];
+            let kept = apply(&about_z(-yaw), apply(&r, axis));
+            assert!(
+                (dot(kept, axis) - 1.0).abs() < 1e-5,
+                "the tilt axis stays put"
+            );
+        }
+        let (r, z) = (tilted(0.4, 2.0, 0.0), about_z(0.4));
+        assert!((0..9).all(|k| (r[k / 3][k % 3] - z[k / 3][k % 3]).abs() < 1e-6));
+    }
+
+    #[test]
     fn every_trainable_tensor_gets_a_gradient() {
         let config = Config {
             centres: 8,
@@ -480,7 +541,7 @@ mod tests {
         let batch = Batch::new(
             &[(&p, &points, &ids)],
             &[(0, 0), (0, 16)],
-            &[0.3],
+            &[about_z(0.3)],
             Some(prior),
         )
         .unwrap();
@@ -521,27 +582,14 @@ mod tests {
         for (config, prior_ok) in [(old, false), (Config::default(), true)] {
             let (_, net) = fresh(&config).unwrap();
             let p = patches(&points, &config);
-            let without = Batch::new(&[(&p, &points, &ids)], &[(0, 0)], &[0.0], None).unwrap();
+            let without = Batch::new(&[(&p, &points, &ids)], &[(0, 0)], &[], None).unwrap();
             assert_eq!(net.forward(&without, false).is_ok(), !prior_ok);
-            let with = Batch::new(
-                &[(&p, &points, &ids)],
-                &[(0, 0)],
-                &[0.0],
-                Some(vec![0.5; 32]),
-            )
-            .unwrap();
+            let with =
+                Batch::new(&[(&p, &points, &ids)], &[(0, 0)], &[], Some(vec![0.5; 32])).unwrap();
             assert!(net.forward(&with, false).is_ok());
         }
         // A prior of the wrong length is refused when the batch is built.
         let p = patches(&points, &Config::default());
-        assert!(
-            Batch::new(
-                &[(&p, &points, &ids)],
-                &[(0, 0)],
-                &[0.0],
-                Some(vec![0.5; 31])
-            )
-            .is_err()
-        );
+        assert!(Batch::new(&[(&p, &points, &ids)], &[(0, 0)], &[], Some(vec![0.5; 31])).is_err());
     }
 }

@@ -77,7 +77,7 @@ pub fn predict_with(
             .flat_map(|&l| geometric_prior(points, l))
             .collect()
     });
-    let batch = Batch::new(&[(&p, points, &ids)], &examples, &[0.0], prior).map_err(failed)?;
+    let batch = Batch::new(&[(&p, points, &ids)], &examples, &[], prior).map_err(failed)?;
     let logits = network.forward(&batch, false).map_err(failed)?;
     let probs = candle_nn::ops::sigmoid(&logits).map_err(failed)?;
     probs.to_vec2::<f32>().map_err(failed)

@@ -1,6 +1,7 @@
 //! Training PAVLM-lite: AdamW on BCE + Dice over (cloud, label) examples, every label of each
-//! cloud's category decoded from one encoder pass, z-rotation augmentation, validation metrics
-//! per epoch and an atomically written checkpoint of the best epoch so far. Deterministic
+//! cloud's category decoded from one encoder pass, rotation augmentation (about z, and full
+//! shapes optionally tilted), validation metrics per epoch and an atomically written
+//! checkpoint of the best epoch so far. Deterministic
 //! from the seed on a given machine: the initialisation, the shuffles, the point subsets and
 //! the rotations all draw from seeded ChaCha streams.
 
@@ -12,7 +13,7 @@ use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::network::{Batch, CloudRef, Config, Network, fresh, loss};
+use super::network::{Batch, CloudRef, Config, Network, about_z, fresh, loss, tilted};
 use super::predictor::geometric_prior;
 use super::prepare::{Patches, patches};
 use super::weights::{self, MODEL_NAME, WeightsError, WeightsInfo};
@@ -47,6 +48,13 @@ pub struct TrainOptions {
     /// Visits of each full shape per epoch (partial views are visited once): a `graspbed
     /// gen` dataset holds one full shape per `views x poses` partial views.
     pub full_repeats: usize,
+    /// Largest tilt off the vertical, radians, of the rotation that augments a full shape
+    /// (0: rotations about z only). Partial views are always turned about z alone: they are
+    /// gravity-aligned views of an object in a stable pose, as the camera sees it in the loop,
+    /// while a full shape sits in its model's upright frame, and tilting it shows the network
+    /// the whole object in the orientations the partial views do not cover. The geometric
+    /// prior is computed on the upright cloud and travels with its points.
+    pub full_tilt: f32,
     /// Peak AdamW learning rate (cosine-decayed to 5 % of it).
     pub learning_rate: f64,
     /// The architecture.
@@ -67,6 +75,7 @@ impl Default for TrainOptions {
             batch: 8,
             points: 1024,
             full_repeats: 1,
+            full_tilt: 0.0,
             learning_rate: 1e-3,
             config: Config::default(),
             max_steps: None,
@@ -185,6 +194,12 @@ pub fn train(
             "epochs, batch, points and full repeats must be at least 1".into(),
         ));
     }
+    if !(0.0..=std::f32::consts::PI + 1e-6).contains(&options.full_tilt) {
+        return Err(TrainError::Options(format!(
+            "the full shapes' tilt must be between 0 and 180 degrees, not {}",
+            options.full_tilt.to_degrees()
+        )));
+    }
     let min_points = cfg.centres.max(cfg.neighbours);
     let usable: Vec<&TrainCloud> = train
         .iter()
@@ -198,10 +213,11 @@ pub fn train(
     if usable.is_empty() {
         return Err(TrainError::NoData(min_points));
     }
-    // Patches depend only on the cloud (rotation about z commutes with FPS, kNN and IDW), so
-    // they are computed once.
+    // Patches depend only on the cloud's shape (a rotation changes no distance, so FPS, kNN
+    // and IDW give the same patches), so they are computed once.
     let cached: Vec<Patches> = usable.iter().map(|c| patches(&c.points, cfg)).collect();
-    // So is the geometric prior (invariant to rotations about z), per cloud and label.
+    // So is the geometric prior, per cloud and label: it is invariant to rotations about z,
+    // and a tilted full shape keeps its upright cloud's prior.
     let priors: Vec<Vec<Vec<f32>>> = usable
         .iter()
         .map(|c| {
@@ -283,7 +299,14 @@ pub fn train(
                     }
                 }
                 ids.push(subset);
-                rotation.push(rng.random_range(0.0..std::f32::consts::TAU));
+                let yaw = rng.random_range(0.0..std::f32::consts::TAU);
+                rotation.push(if cloud.full && options.full_tilt > 0.0 {
+                    let heading = rng.random_range(0.0..std::f32::consts::TAU);
+                    let angle = rng.random_range(0.0..=options.full_tilt);
+                    tilted(yaw, heading, angle)
+                } else {
+                    about_z(yaw)
+                });
             }
             let clouds: Vec<CloudRef> = chunk
                 .iter()
