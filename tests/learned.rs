@@ -9,10 +9,11 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use common::temp_dir;
-use graspbed::affordance::learned::train::{Progress, TrainCloud, TrainOptions, train, validate};
+use graspbed::affordance::learned::train::{TrainCloud, TrainEvent, TrainOptions, train, validate};
 use graspbed::affordance::learned::weights::WeightsError;
 use graspbed::affordance::learned::{Learned, shipped_weights_path};
 use graspbed::affordance::model::{Model, SpecError};
+use graspbed::progress::Silent;
 use graspbed::run::dataset::{GenOptions, Part, Split, generate};
 use graspbed::run::train::training_clouds;
 use graspbed::sensor::DepthNoise;
@@ -82,6 +83,7 @@ fn a_short_training_run_lowers_the_loss_and_is_deterministic() {
         &clouds,
         &clouds[..2],
         &options("a.safetensors", 60),
+        &Silent,
         &mut |_| {},
     )
     .unwrap();
@@ -100,6 +102,7 @@ fn a_short_training_run_lowers_the_loss_and_is_deterministic() {
         &clouds,
         &clouds[..2],
         &options("b.safetensors", 3),
+        &Silent,
         &mut |_| {},
     )
     .unwrap();
@@ -107,6 +110,7 @@ fn a_short_training_run_lowers_the_loss_and_is_deterministic() {
         &clouds,
         &clouds[..2],
         &options("c.safetensors", 3),
+        &Silent,
         &mut |_| {},
     )
     .unwrap();
@@ -119,7 +123,7 @@ fn a_short_training_run_lowers_the_loss_and_is_deterministic() {
         seed: 1,
         ..options("d.safetensors", 3)
     };
-    train(&clouds, &clouds[..2], &other, &mut |_| {}).unwrap();
+    train(&clouds, &clouds[..2], &other, &Silent, &mut |_| {}).unwrap();
     assert_ne!(
         std::fs::read(dir.join("b.safetensors")).unwrap(),
         std::fs::read(dir.join("d.safetensors")).unwrap(),
@@ -133,8 +137,8 @@ fn a_short_training_run_lowers_the_loss_and_is_deterministic() {
             batch: 1,
             ..options("e.safetensors", 1)
         };
-        train(&clouds, &[], &repeated, &mut |p| {
-            if let Progress::Start {
+        train(&clouds, &[], &repeated, &Silent, &mut |p| {
+            if let TrainEvent::Start {
                 steps_per_epoch, ..
             } = p
             {
@@ -150,7 +154,7 @@ fn a_short_training_run_lowers_the_loss_and_is_deterministic() {
         full_repeats: 0,
         ..options("f.safetensors", 1)
     };
-    assert!(train(&clouds, &[], &zero, &mut |_| {}).is_err());
+    assert!(train(&clouds, &[], &zero, &Silent, &mut |_| {}).is_err());
     // Tilted full shapes: other weights than upright ones, the same for the same seed, and
     // tilts beyond 180 degrees (or NaN) are refused.
     let tilt = |name: &str, full_tilt: f32| TrainOptions {
@@ -161,6 +165,7 @@ fn a_short_training_run_lowers_the_loss_and_is_deterministic() {
         &clouds,
         &clouds[..2],
         &tilt("g.safetensors", 2.0),
+        &Silent,
         &mut |_| {},
     )
     .unwrap();
@@ -168,6 +173,7 @@ fn a_short_training_run_lowers_the_loss_and_is_deterministic() {
         &clouds,
         &clouds[..2],
         &tilt("h.safetensors", 2.0),
+        &Silent,
         &mut |_| {},
     )
     .unwrap();
@@ -175,7 +181,14 @@ fn a_short_training_run_lowers_the_loss_and_is_deterministic() {
     assert_eq!(g, std::fs::read(dir.join("h.safetensors")).unwrap());
     assert_ne!(g, std::fs::read(dir.join("b.safetensors")).unwrap());
     for bad in [-0.1, 3.2, f32::NAN] {
-        let e = train(&clouds, &[], &tilt("i.safetensors", bad), &mut |_| {}).unwrap_err();
+        let e = train(
+            &clouds,
+            &[],
+            &tilt("i.safetensors", bad),
+            &Silent,
+            &mut |_| {},
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("180 degrees"), "{e}");
     }
 }

@@ -383,6 +383,10 @@ fn box_cloud() -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
 fn policies_plan_on_a_cloud_without_labels() {
     use graspbed::grasp::policy::{POLICY_NAMES, policy_by_name};
     use graspbed::grasp::{GripperGeometry, Observation, PolicyError};
+    assert!(policy_by_name("antipodall").err().is_some_and(|e| {
+        e.to_string()
+            .contains("centroid, random, antipodal, affordance")
+    }));
     use rand::SeedableRng;
 
     let gripper = GripperGeometry::of(&common::gripper("franka_like"), 0.1);
@@ -391,11 +395,8 @@ fn policies_plan_on_a_cloud_without_labels() {
     for name in POLICY_NAMES {
         let policy = policy_by_name(name).unwrap();
         let observation = Observation {
-            points: &points,
-            normals: &normals,
             scores: policy.uses_scores().then_some(ones.as_slice()),
-            obstacles: &[],
-            table_z: 0.0,
+            ..Observation::of_cloud(&points, &normals)
         };
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
         let grasps = policy.propose(&observation, &gripper, &mut rng).unwrap();
@@ -416,13 +417,7 @@ fn policies_plan_on_a_cloud_without_labels() {
     }
     // Without scores the affordance policy says what it lacks.
     let policy = policy_by_name("affordance").unwrap();
-    let observation = Observation {
-        points: &points,
-        normals: &normals,
-        scores: None,
-        obstacles: &[],
-        table_z: 0.0,
-    };
+    let observation = Observation::of_cloud(&points, &normals);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     assert_eq!(
         policy.propose(&observation, &gripper, &mut rng),

@@ -24,6 +24,21 @@ pub enum IouThresholds {
     Paper100,
 }
 
+impl std::str::FromStr for IouThresholds {
+    type Err = String;
+
+    /// `20` (the released code's) or `100` (the paper's).
+    fn from_str(s: &str) -> Result<IouThresholds, String> {
+        match s {
+            "20" => Ok(IouThresholds::Code20),
+            "100" => Ok(IouThresholds::Paper100),
+            _ => Err(format!(
+                "`{s}`: aIoU uses 20 (the released code) or 100 (the paper) thresholds"
+            )),
+        }
+    }
+}
+
 impl IouThresholds {
     /// The threshold values.
     pub fn values(self) -> Vec<f64> {

@@ -7,6 +7,7 @@ pub mod http;
 pub mod instruction;
 pub mod learned;
 pub mod metrics;
+pub mod metrics_file;
 pub mod model;
 #[cfg(feature = "onnx")]
 pub mod onnx;

@@ -1,11 +1,14 @@
 //! Reading assets from disk: meshes, objects, grippers (URDF) and their labels. Assets are
 //! immutable once loaded and shared by `Arc` across worlds and threads.
 
+pub mod check;
 pub mod convex;
 pub mod density;
+pub mod embedded;
 pub mod error;
 pub mod gripper;
 pub mod label;
+pub mod locate;
 pub mod mesh;
 pub mod object;
 pub mod ply;
@@ -16,5 +19,6 @@ pub mod urdf;
 pub use error::AssetError;
 pub use gripper::GripperAsset;
 pub use label::{Affordance, Category};
+pub use locate::{NotFound, Want, arg_path, locate, locate_arg};
 pub use mesh::TriangleMesh;
 pub use object::ObjectAsset;

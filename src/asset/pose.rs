@@ -31,6 +31,32 @@ impl PoseSpec {
     }
 }
 
+/// Three numbers written `X,Y,Z` (a position, an rpy triple, a camera centre): what the
+/// command line's `--xyz`, `--rpy`, `--eye` and `--target` take.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Triple(pub [f32; 3]);
+
+impl std::str::FromStr for Triple {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Triple, String> {
+        let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+        if parts.len() != 3 {
+            return Err(format!("expected three comma-separated numbers, got `{s}`"));
+        }
+        let mut out = [0.0; 3];
+        for (o, p) in out.iter_mut().zip(parts) {
+            *o = p
+                .parse::<f32>()
+                .map_err(|_| format!("`{p}` is not a number"))?;
+            if !o.is_finite() {
+                return Err(format!("`{p}` is not finite"));
+            }
+        }
+        Ok(Triple(out))
+    }
+}
+
 /// URDF's fixed-axis roll-pitch-yaw: R = Rz(yaw) · Ry(pitch) · Rx(roll).
 pub fn rotation_from_rpy(rpy: [f32; 3]) -> Rotation {
     Rotation::from_rotation_z(rpy[2])

@@ -179,13 +179,21 @@ fn bounding_sphere(boxes: &[TcpBox]) -> (Vector, f32) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::run::shipped_root;
     use rapier3d::math::Rotation;
 
     #[test]
     fn the_franka_like_hand_has_pads_at_its_tip_and_sweeps_its_approach() {
-        let asset =
-            Arc::new(GripperAsset::load(&shipped_root().join("robots/franka_like")).unwrap());
+        let asset = Arc::new(
+            GripperAsset::load(
+                &crate::asset::locate(
+                    std::path::Path::new("robots/franka_like"),
+                    &[],
+                    crate::asset::Want::Any,
+                )
+                .unwrap(),
+            )
+            .unwrap(),
+        );
         let g = GripperGeometry::of(&asset, 0.1);
         assert!((0.07..0.09).contains(&g.max_opening), "{}", g.max_opening);
         assert!((0.01..=0.04).contains(&g.pad_depth));

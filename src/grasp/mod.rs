@@ -9,9 +9,14 @@ pub mod score;
 pub mod trial;
 
 pub use geometry::GripperGeometry;
-pub use policy::{GraspPolicy, Observation, PlannedGrasp, PolicyError, policy_by_name};
+pub mod table;
+
+pub use policy::{
+    CameraView, GraspPolicy, Observation, PlannedGrasp, PolicyError, UnknownPolicy, policy_by_name,
+};
 pub use quality::{ContactPoint, GraspQuality, QualityOptions, grasp_quality};
 pub use score::{TaskFailure, TaskScore, score_outcome};
+pub use table::trial_on_table;
 pub use trial::{
     Disturbances, FailureCause, Grasp, Phase, TrialConfig, TrialOutcome, execute_grasp, run_trial,
 };

@@ -237,6 +237,41 @@ pub struct TrialOutcome {
     pub sim_time_s: f32,
 }
 
+impl TrialOutcome {
+    /// The outcome in words, as `graspbed trial` prints it: success or the failure cause,
+    /// the lift and slip, and the finger contacts at the end of the hold.
+    pub fn to_text(&self) -> String {
+        use std::fmt::Write as _;
+        let mut out = String::new();
+        let _ = match self.cause {
+            None => writeln!(out, "success: held through {:?}", self.phase),
+            Some(cause) => writeln!(out, "failure: {cause} (during {:?})", self.phase),
+        };
+        let _ = writeln!(
+            out,
+            "  object rose {:.4} m, slipped {:.4} m and {:.2} deg relative to the hand; {} steps ({:.2} s simulated)",
+            self.lift_m,
+            self.slip_m,
+            self.slip_rotation_rad.to_degrees(),
+            self.steps,
+            self.sim_time_s
+        );
+        let _ = writeln!(
+            out,
+            "  {} finger contacts at the end of the hold:",
+            self.contacts.len()
+        );
+        for c in &self.contacts {
+            let _ = writeln!(
+                out,
+                "    {:<20} at [{:+.4}, {:+.4}, {:+.4}] (object frame), normal force {:.2} N",
+                c.finger_link, c.point[0], c.point[1], c.point[2], c.normal_force
+            );
+        }
+        out
+    }
+}
+
 /// Runs one trial: `objects` are placed at their poses and settled, the gripper executes
 /// `grasp` on object `target`. `seed` drives the only random choice (tug directions).
 pub fn run_trial(

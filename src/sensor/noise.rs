@@ -99,6 +99,16 @@ impl Default for KinectNoise {
     }
 }
 
+impl std::str::FromStr for DepthNoise {
+    type Err = String;
+
+    /// A preset by name (see [`DepthNoise::preset`]).
+    fn from_str(s: &str) -> Result<DepthNoise, String> {
+        DepthNoise::preset(s)
+            .ok_or_else(|| format!("`{s}` is not a noise preset (none, gaussian, kinect)"))
+    }
+}
+
 impl DepthNoise {
     /// The preset of that name with default parameters: `none`, `gaussian`, `kinect`.
     pub fn preset(name: &str) -> Option<DepthNoise> {

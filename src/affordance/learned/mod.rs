@@ -6,7 +6,7 @@
 //! Built with `--no-default-features`, the crate leaves candle out and both SPECs give a clear
 //! error instead.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use super::model::{Model, SpecError};
 
@@ -27,11 +27,14 @@ pub use predictor::Learned;
 pub const SHIPPED_WEIGHTS: &str = "models/pavlm_lite.safetensors";
 
 /// Where the SPEC `learned` finds its weights: `$GRASPBED_LEARNED_WEIGHTS` when set, else
-/// [`SHIPPED_WEIGHTS`] in the source tree this binary was built from.
+/// [`SHIPPED_WEIGHTS`] in the asset folder (`--assets`, `$GRASPBED_HOME`) or in graspbed's
+/// embedded copy (see [`crate::asset::locate`]).
 pub fn shipped_weights_path() -> PathBuf {
     match std::env::var_os("GRASPBED_LEARNED_WEIGHTS") {
         Some(p) => PathBuf::from(p),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(SHIPPED_WEIGHTS),
+        None => crate::asset::locate(Path::new(SHIPPED_WEIGHTS), &[], crate::asset::Want::File)
+            // Not found anywhere: the loader's error then names the path it was told.
+            .unwrap_or_else(|_| PathBuf::from(SHIPPED_WEIGHTS)),
     }
 }
 

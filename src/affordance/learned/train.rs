@@ -85,9 +85,9 @@ impl Default for TrainOptions {
     }
 }
 
-/// What training reports as it goes.
+/// What training reports as it goes, beyond the step count.
 #[derive(Debug)]
-pub enum Progress<'a> {
+pub enum TrainEvent<'a> {
     /// Before the first step.
     Start {
         /// Steps per epoch.
@@ -145,6 +145,9 @@ pub enum TrainError {
     /// The checkpoint could not be written.
     #[error(transparent)]
     Weights(#[from] WeightsError),
+    /// The caller cancelled training (the last checkpoint written stays).
+    #[error(transparent)]
+    Cancelled(#[from] crate::progress::Cancelled),
 }
 
 /// Scores `clouds` with `network` (inference mode) and computes the benchmark's metrics for
@@ -179,12 +182,14 @@ pub fn validate(
 
 /// Trains from `seed` on `train`, validating on `val` after each epoch, and writes the best
 /// epoch's weights (by validation partial-view mAP; the last epoch without validation data)
-/// to `options.out`.
+/// to `options.out`. `progress` counts steps and may cancel between them; `events` hears of
+/// each step's loss and each epoch's validation.
 pub fn train(
     train: &[TrainCloud],
     val: &[TrainCloud],
     options: &TrainOptions,
-    progress: &mut dyn FnMut(Progress),
+    progress: &dyn crate::progress::Progress,
+    events: &mut dyn FnMut(TrainEvent),
 ) -> Result<TrainReport, TrainError> {
     let cfg = &options.config;
     cfg.check().map_err(TrainError::Options)?;
@@ -259,7 +264,8 @@ pub fn train(
         .max_steps
         .unwrap_or(usize::MAX)
         .min(steps_per_epoch * options.epochs);
-    progress(Progress::Start {
+    progress.start("steps", total_steps);
+    events(TrainEvent::Start {
         steps_per_epoch,
         epochs: options.epochs,
     });
@@ -278,6 +284,9 @@ pub fn train(
         shuffle(&mut order, &mut rng);
         let mut losses = Vec::new();
         for chunk in order.chunks(options.batch) {
+            if progress.cancelled() {
+                return Err(crate::progress::Cancelled.into());
+            }
             if step >= total_steps {
                 break;
             }
@@ -333,7 +342,8 @@ pub fn train(
             losses.push(value);
             report.step_losses.push(value);
             step += 1;
-            progress(Progress::Step { epoch, loss: value });
+            progress.advance(1);
+            events(TrainEvent::Step { epoch, loss: value });
         }
         let train_loss = losses.iter().map(|&x| x as f64).sum::<f64>() / losses.len().max(1) as f64;
         report.epoch_losses.push(train_loss);
@@ -368,7 +378,7 @@ pub fn train(
             };
             weights::save(&options.out, &map, &info)?;
         }
-        progress(Progress::Epoch {
+        events(TrainEvent::Epoch {
             epoch,
             train_loss,
             val: metrics.as_ref().map(|(a, b)| (a, b)),

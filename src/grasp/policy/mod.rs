@@ -16,6 +16,7 @@ pub use baseline::{Centroid, RandomGrasp};
 
 use super::Grasp;
 use super::geometry::GripperGeometry;
+use crate::sensor::{Camera, DepthFrame};
 
 /// What a policy sees, all in the world frame. There is no field for ground truth, so no
 /// policy can be handed the labels:
@@ -23,14 +24,12 @@ use super::geometry::GripperGeometry;
 /// ```compile_fail
 /// let labels = [[0.0f32; 18]; 1];
 /// let seen = graspbed::grasp::Observation {
-///     points: &[[0.0; 3]],
-///     normals: &[[0.0, 0.0, 1.0]],
-///     scores: None,
-///     obstacles: &[],
-///     table_z: 0.0,
 ///     labels: &labels,
+///     ..graspbed::grasp::Observation::of_cloud(&[[0.0; 3]], &[[0.0, 0.0, 1.0]])
 /// };
 /// ```
+///
+/// Build one with [`Observation::of_cloud`] and struct update syntax for the rest.
 #[derive(Clone, Copy, Debug)]
 pub struct Observation<'a> {
     /// The target object's observed points.
@@ -43,6 +42,40 @@ pub struct Observation<'a> {
     pub obstacles: &'a [[f32; 3]],
     /// Height of the table plane.
     pub table_z: f32,
+    /// The instruction the trial was given.
+    pub instruction: &'a str,
+    /// The cameras that made the cloud, in the scenario's order (their depth images only for
+    /// a policy that [asks for them](GraspPolicy::wants_depth)).
+    pub cameras: &'a [CameraView],
+    /// The gripper's opening range, metres: fully closed and fully open, between the pads.
+    pub opening_range: [f32; 2],
+}
+
+impl<'a> Observation<'a> {
+    /// An observation of a bare cloud: no scores, no obstacles, the table at z = 0, no
+    /// instruction, no cameras and an unknown opening range (`[0, inf]`).
+    pub fn of_cloud(points: &'a [[f32; 3]], normals: &'a [[f32; 3]]) -> Observation<'a> {
+        Observation {
+            points,
+            normals,
+            scores: None,
+            obstacles: &[],
+            table_z: 0.0,
+            instruction: "",
+            cameras: &[],
+            opening_range: [0.0, f32::INFINITY],
+        }
+    }
+}
+
+/// One camera of an observation: its intrinsics and pose (a [`Camera`]) and, when the policy
+/// asked, the depth frame it rendered (noisy, as the cloud was made from it).
+#[derive(Clone, Debug)]
+pub struct CameraView {
+    /// Intrinsics, image size and pose (camera to world).
+    pub camera: Camera,
+    /// The depth frame, when [`GraspPolicy::wants_depth`].
+    pub depth: Option<DepthFrame>,
 }
 
 /// A grasp a policy proposes, with why.
@@ -79,6 +112,12 @@ pub trait GraspPolicy: Send + Sync {
         false
     }
 
+    /// Whether it reads the cameras' depth images ([`CameraView::depth`]); rendering keeps
+    /// them only for a policy that does.
+    fn wants_depth(&self) -> bool {
+        false
+    }
+
     /// Ranked grasps, best first; empty when it finds none. The observation is checked
     /// first (as many normals and scores as points, all finite); an empty cloud has no grasp.
     fn propose(
@@ -106,9 +145,14 @@ pub trait GraspPolicy: Send + Sync {
 /// The shipped policies' names.
 pub const POLICY_NAMES: [&str; 4] = ["centroid", "random", "antipodal", "affordance"];
 
+/// A policy name that is not one of [`POLICY_NAMES`].
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown policy `{0}`: use {names}", names = POLICY_NAMES.join(", "))]
+pub struct UnknownPolicy(pub String);
+
 /// The shipped policy called `name`, with default options.
-pub fn policy_by_name(name: &str) -> Option<Box<dyn GraspPolicy>> {
-    Some(match name {
+pub fn policy_by_name(name: &str) -> Result<Box<dyn GraspPolicy>, UnknownPolicy> {
+    Ok(match name {
         "centroid" => Box::new(Centroid),
         "random" => Box::new(RandomGrasp),
         "antipodal" => Box::new(Antipodal::new(AntipodalOptions::default())),
@@ -116,7 +160,7 @@ pub fn policy_by_name(name: &str) -> Option<Box<dyn GraspPolicy>> {
             score_threshold: Some(0.5),
             ..AntipodalOptions::default()
         })),
-        _ => return None,
+        _ => return Err(UnknownPolicy(name.into())),
     })
 }
 

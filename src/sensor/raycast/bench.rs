@@ -43,6 +43,22 @@ pub struct RayBench {
     pub build_ms: f64,
 }
 
+impl std::fmt::Display for RayBench {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}: {} rays, {} hits: {:.1} Mrays/s on 1 thread, {:.1} on {} ({:.1} ms BVH build)",
+            self.scene,
+            self.rays,
+            self.hits,
+            self.mrays_per_s_1_thread,
+            self.mrays_per_s_n_threads,
+            self.threads,
+            self.build_ms
+        )
+    }
+}
+
 /// Times `frames` frames (after one warm-up) of `cast_many_parallel` on a 1-thread pool and
 /// on a `threads`-thread pool; reports the median frame of each.
 pub fn bench_frames(

@@ -5,6 +5,8 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
+
+use crate::progress::{Cancelled, Progress};
 use serde::Serialize;
 
 use super::dataset::{GenError, Part, read_part};
@@ -44,6 +46,9 @@ pub enum EvalError {
     /// Metrics could not be computed.
     #[error("{0}")]
     Metrics(String),
+    /// The caller cancelled the evaluation.
+    #[error(transparent)]
+    Cancelled(#[from] Cancelled),
 }
 
 /// One scored prediction.
@@ -55,13 +60,13 @@ struct Scored {
 }
 
 /// Runs `model` on every sample of `part` of the dataset in `data`, once per label of the
-/// sample's class (the instruction is the benchmark's question for it). `progress(done, total)`
-/// is called as predictions complete.
+/// sample's class (the instruction is the benchmark's question for it). `progress` hears of
+/// every prediction and may cancel ([`EvalError::Cancelled`]).
 pub fn eval_affordance(
     model: &Model,
     data: &Path,
     part: Part,
-    progress: &(dyn Fn(usize, usize) + Sync),
+    progress: &dyn Progress,
 ) -> Result<EvalReport, EvalError> {
     let shapes = read_part(data, part)?;
     let jobs: Vec<(
@@ -86,11 +91,14 @@ pub fn eval_affordance(
             part: part.name(),
         });
     }
-    let done = AtomicUsize::new(0);
     let errors = AtomicUsize::new(0);
-    let rows: Vec<Option<Scored>> = jobs
+    progress.start("predictions", jobs.len());
+    let rows: Option<Vec<Option<Scored>>> = jobs
         .par_iter()
         .map(|(shape, sample, label)| {
+            if progress.cancelled() {
+                return None;
+            }
             let instruction = template_question(shape.meta.category, *label);
             let cloud = &sample.cloud;
             let input = ModelInput {
@@ -102,8 +110,8 @@ pub fn eval_affordance(
                 labels: &cloud.labels,
             };
             let result = model.predict(&input, &truth);
-            progress(done.fetch_add(1, Ordering::Relaxed) + 1, jobs.len());
-            match result {
+            progress.advance(1);
+            Some(match result {
                 Ok(pred) => {
                     let gt = cloud
                         .labels
@@ -121,9 +129,11 @@ pub fn eval_affordance(
                     errors.fetch_add(1, Ordering::Relaxed);
                     None
                 }
-            }
+            })
         })
         .collect();
+    progress.finish();
+    let rows = rows.ok_or(EvalError::Cancelled(Cancelled))?;
     let report = |full: bool| -> Result<MetricsReport, EvalError> {
         let samples: Vec<Sample> = rows
             .iter()

@@ -1,7 +1,9 @@
 //! `graspbed train`: PAVLM-lite from a `graspbed gen` folder (partial views and full shapes
-//! together), with a progress bar, validation metrics per epoch and atomic checkpoints.
+//! together), with progress, validation metrics per epoch and atomic checkpoints.
 
 use std::path::{Path, PathBuf};
+
+use crate::progress::Progress;
 
 /// What `graspbed train` was asked.
 #[derive(Clone, Debug)]
@@ -18,8 +20,6 @@ pub struct TrainArgs {
     pub full_repeats: usize,
     /// Largest tilt off the vertical of a full shape's augmentation, degrees.
     pub full_tilt_deg: f32,
-    /// Draw a progress bar (a terminal).
-    pub show_progress: bool,
 }
 
 /// Why `graspbed train` failed.
@@ -36,7 +36,7 @@ pub enum TrainCommandError {
     /// No training samples.
     #[error("{}: no samples in the train part (is it a `graspbed gen` folder?)", .0.display())]
     Empty(PathBuf),
-    /// Training failed.
+    /// Training failed (or was cancelled).
     #[cfg(feature = "learned")]
     #[error(transparent)]
     Train(#[from] crate::affordance::learned::train::TrainError),
@@ -67,8 +67,8 @@ pub fn training_clouds(
 
 /// Runs `graspbed train`; returns the summary to print.
 #[cfg(feature = "learned")]
-pub fn run_train(args: &TrainArgs) -> Result<String, TrainCommandError> {
-    use crate::affordance::learned::train::{Progress, TrainOptions, train};
+pub fn run_train(args: &TrainArgs, progress: &dyn Progress) -> Result<String, TrainCommandError> {
+    use crate::affordance::learned::train::{TrainEvent, TrainOptions, train};
     let train_set = training_clouds(&args.data, super::dataset::Part::Train)?;
     if train_set.is_empty() {
         return Err(TrainCommandError::Empty(args.data.clone()));
@@ -102,42 +102,15 @@ pub fn run_train(args: &TrainArgs) -> Result<String, TrainCommandError> {
             val_set.len()
         ),
     );
-    let bar = if args.show_progress {
-        indicatif::ProgressBar::new(0)
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "epoch {prefix} {bar:40} {pos}/{len} steps, loss {msg} eta {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
     let started = std::time::Instant::now();
-    let mut recent = Vec::new();
-    let report = train(&train_set, &val_set, &options, &mut |p| match p {
-        Progress::Start {
-            steps_per_epoch,
-            epochs,
-        } => bar.set_length((steps_per_epoch * epochs) as u64),
-        Progress::Step { epoch, loss } => {
-            recent.push(loss);
-            if recent.len() > 20 {
-                recent.remove(0);
-            }
-            bar.set_prefix(epoch.to_string());
-            bar.set_message(format!(
-                "{:.4}",
-                recent.iter().sum::<f32>() / recent.len() as f32
-            ));
-            bar.inc(1);
-        }
-        Progress::Epoch {
+    let report = train(&train_set, &val_set, &options, progress, &mut |p| {
+        if let TrainEvent::Epoch {
             epoch,
             train_loss,
             val,
             saved,
-        } => {
+        } = p
+        {
             let pct = |v: Option<f64>| v.map_or("-".into(), |x| format!("{:.2}", 100.0 * x));
             let line = match val {
                 Some((partial, full)) => format!(
@@ -155,14 +128,11 @@ pub fn run_train(args: &TrainArgs) -> Result<String, TrainCommandError> {
                     started.elapsed().as_secs_f64()
                 ),
             };
-            if args.show_progress {
-                bar.println(&line);
-            } else {
-                eprintln!("{line}");
-            }
+            progress.note(&line);
         }
-    })?;
-    bar.finish_and_clear();
+    });
+    progress.finish();
+    let report = report?;
     Ok(format!(
         "trained {} steps on {} clouds ({} skipped) in {:.0} s; best epoch {} written to {}",
         report.step_losses.len(),
@@ -176,7 +146,7 @@ pub fn run_train(args: &TrainArgs) -> Result<String, TrainCommandError> {
 
 /// Runs `graspbed train`: this build has no learned model.
 #[cfg(not(feature = "learned"))]
-pub fn run_train(args: &TrainArgs) -> Result<String, TrainCommandError> {
-    let _: &Path = &args.data;
+pub fn run_train(args: &TrainArgs, progress: &dyn Progress) -> Result<String, TrainCommandError> {
+    let _: (&Path, &dyn Progress) = (&args.data, progress);
     Err(TrainCommandError::NotBuilt)
 }

@@ -8,16 +8,15 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use indicatif::ProgressBar;
 use serde::{Deserialize, Serialize};
 
-use super::chart::{Bar, BarGroup, write_bar_chart};
-use super::dataset::Shard;
 use super::runner::{
     Cell, CellKey, CellResult, CellSummary, ModelPool, RunPlan, TrialStats, load_scenarios,
-    run_cells, trial_progress,
+    run_cells,
 };
 use crate::io::write_atomic;
+use crate::progress::{Cancelled, Progress};
+use crate::shard::Shard;
 
 /// Trials per cell when the command line does not say: fewer swing by tens of points.
 pub const DEFAULT_TRIALS: usize = 75;
@@ -35,8 +34,6 @@ pub struct CompareOptions {
     pub trials: usize,
     /// This process's share, when sharded.
     pub shard: Option<Shard>,
-    /// Show a progress bar.
-    pub progress: bool,
 }
 
 /// One cell's part of a comparison: its key, its threshold, and its trials.
@@ -75,6 +72,9 @@ pub enum CompareError {
     /// Bad options or inputs.
     #[error("{0}")]
     Input(String),
+    /// The caller cancelled the comparison.
+    #[error(transparent)]
+    Cancelled(#[from] Cancelled),
     /// An output could not be written.
     #[error("cannot write {path}: {message}")]
     Write {
@@ -85,8 +85,12 @@ pub enum CompareError {
     },
 }
 
-/// Runs this process's share of the comparison.
-pub fn run_comparison(options: &CompareOptions) -> Result<ComparisonPart, CompareError> {
+/// Runs this process's share of the comparison; `progress` hears of every trial and may
+/// cancel.
+pub fn run_comparison(
+    options: &CompareOptions,
+    progress: &dyn Progress,
+) -> Result<ComparisonPart, CompareError> {
     if options.policies.is_empty() {
         return Err(CompareError::Input("name at least one policy".into()));
     }
@@ -117,11 +121,7 @@ pub fn run_comparison(options: &CompareOptions) -> Result<ComparisonPart, Compar
     let owned = options
         .shard
         .map_or(total, |sh| (0..total).filter(|&k| sh.owns(k)).count());
-    let progress = if options.progress {
-        trial_progress(owned, "compare")
-    } else {
-        ProgressBar::hidden()
-    };
+    progress.start("compare", owned);
     let mut base = 0;
     let mut out = Vec::new();
     for (assets, cells) in scenarios.iter().zip(&cell_lists) {
@@ -134,12 +134,19 @@ pub fn run_comparison(options: &CompareOptions) -> Result<ComparisonPart, Compar
                 trials: options.trials,
                 owns: &owns,
             },
-            &progress,
+            progress,
         );
+        let results = match results {
+            Ok(r) => r,
+            Err(e) => {
+                progress.finish();
+                return Err(e.into());
+            }
+        };
         base += cells.len() * options.trials;
         out.extend(cell_trials(&results, assets.scenario.task_threshold));
     }
-    progress.finish_and_clear();
+    progress.finish();
     Ok(ComparisonPart {
         trials: options.trials,
         shard: options.shard.map_or([0, 1], |s| [s.index, s.count]),
@@ -355,71 +362,6 @@ impl Comparison {
         }
         out.push_str("\n![task success](task_success.png)\n\n![success](success.png)\n");
         out
-    }
-
-    /// Writes compare.csv, compare.json, compare.md, task_success.png and success.png into
-    /// `dir`.
-    pub fn write_dir(&self, dir: &Path) -> Result<(), CompareError> {
-        let w = |name: &str, bytes: &[u8]| {
-            let path = dir.join(name);
-            write_atomic(&path, bytes).map_err(|e| CompareError::Write {
-                path,
-                message: e.to_string(),
-            })
-        };
-        std::fs::create_dir_all(dir).map_err(|e| CompareError::Write {
-            path: dir.to_path_buf(),
-            message: e.to_string(),
-        })?;
-        w("compare.csv", self.csv().as_bytes())?;
-        let json = serde_json::to_vec_pretty(self).map_err(|e| CompareError::Write {
-            path: dir.join("compare.json"),
-            message: e.to_string(),
-        })?;
-        w("compare.json", &json)?;
-        w("compare.md", self.markdown().as_bytes())?;
-        for (file, title, pick) in [
-            (
-                "task_success.png",
-                "Task success (held, contacts in the region)",
-                (|m: &CellSummary| (m.task_success_rate, m.task_success_lo, m.task_success_hi))
-                    as fn(&CellSummary) -> (f64, f64, f64),
-            ),
-            ("success.png", "Grasp success (held)", |m: &CellSummary| {
-                (m.success_rate, m.success_lo, m.success_hi)
-            }),
-        ] {
-            let groups = self.bar_groups(pick);
-            let path = dir.join(file);
-            write_bar_chart(&path, title, "rate (Wilson 95% interval)", &groups).map_err(|e| {
-                CompareError::Write {
-                    path,
-                    message: e.to_string(),
-                }
-            })?;
-        }
-        Ok(())
-    }
-
-    fn bar_groups(&self, pick: fn(&CellSummary) -> (f64, f64, f64)) -> Vec<BarGroup> {
-        let mut groups: Vec<BarGroup> = Vec::new();
-        for r in self.rows.iter().chain(&self.overall) {
-            let (value, lo, hi) = pick(&r.summary);
-            let bar = Bar {
-                series: format!("{} / {}", r.key.policy, r.key.model),
-                value,
-                lo,
-                hi,
-            };
-            match groups.iter_mut().find(|g| g.label == r.key.scenario) {
-                Some(g) => g.bars.push(bar),
-                None => groups.push(BarGroup {
-                    label: r.key.scenario.clone(),
-                    bars: vec![bar],
-                }),
-            }
-        }
-        groups
     }
 }
 

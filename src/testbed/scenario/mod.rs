@@ -16,8 +16,13 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use toml::Spanned;
 
+pub mod builder;
+
+pub use builder::{ObjectSpec, ScenarioBuilder};
+
 use crate::asset::label::Affordance;
-use crate::grasp::policy::POLICY_NAMES;
+use crate::asset::{Want, locate, locate_arg};
+use crate::grasp::policy::policy_by_name;
 use crate::grasp::{Disturbances, TaskFailure, TrialConfig};
 use crate::sensor::DepthNoise;
 
@@ -465,16 +470,8 @@ impl Scenario {
                 )
             })?),
         };
-        if !POLICY_NAMES.contains(&file.policy.get_ref().as_str()) {
-            return Err(v.invalid(
-                file.policy.span(),
-                "policy",
-                format!(
-                    "unknown policy `{}`: use {}",
-                    file.policy.get_ref(),
-                    POLICY_NAMES.join(", ")
-                ),
-            ));
+        if let Err(e) = policy_by_name(file.policy.get_ref()) {
+            return Err(v.invalid(file.policy.span(), "policy", e.to_string()));
         }
         if let Some(c) = &file.expect.cause
             && !TaskFailure::all_names().contains(&c.as_str())
@@ -557,6 +554,9 @@ impl Scenario {
 pub fn scenario_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, ScenarioError> {
     let mut out = Vec::new();
     for p in paths {
+        // `scenarios/mug_handle.toml` works from any folder: the embedded copy answers when
+        // nothing else has that name; an unknown name stays as given for the load's error.
+        let p = &locate_arg(p, Want::Any).unwrap_or_else(|_| p.clone());
         if p.is_dir() {
             let mut files: Vec<PathBuf> = std::fs::read_dir(p)
                 .map_err(|e| ScenarioError::Io {
@@ -623,30 +623,22 @@ impl Validator<'_> {
         marker: &str,
     ) -> Result<PathBuf, ScenarioError> {
         let rel = Path::new(value.get_ref());
-        let dir = self.path.parent().unwrap_or(Path::new("."));
-        let candidates: Vec<PathBuf> = if rel.is_absolute() {
-            vec![rel.to_path_buf()]
+        let dir = self.path.parent().unwrap_or(Path::new(""));
+        let mut near = vec![dir];
+        near.extend(dir.parent());
+        near.push(Path::new(""));
+        let want = if marker == "gripper.toml" {
+            Want::FolderWith(marker)
         } else {
-            let mut c = vec![dir.join(rel)];
-            if let Some(parent) = dir.parent() {
-                c.push(parent.join(rel));
-            }
-            c.push(Path::new(env!("CARGO_MANIFEST_DIR")).join(rel));
-            c
+            Want::FolderWithOrFile(marker)
         };
-        candidates
-            .into_iter()
-            .find(|c| c.join(marker).is_file() || (c.is_file() && marker != "gripper.toml"))
-            .ok_or_else(|| {
-                self.invalid(
-                    value.span(),
-                    field,
-                    format!(
-                        "no {marker} at `{}` (looked from the scenario's folder, its parent and graspbed's shipped assets)",
-                        value.get_ref()
-                    ),
-                )
-            })
+        locate(rel, &near, want).map_err(|e| {
+            self.invalid(
+                value.span(),
+                field,
+                format!("no {marker} at `{}`: {e}", value.get_ref()),
+            )
+        })
     }
 }
 
@@ -655,10 +647,7 @@ mod tests {
     use super::*;
 
     fn parse(text: &str) -> Result<Scenario, ScenarioError> {
-        Scenario::parse(
-            &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/test.toml"),
-            text,
-        )
+        Scenario::parse(Path::new("scenarios/test.toml"), text)
     }
 
     const MINIMAL: &str = r#"

@@ -16,9 +16,10 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rapier3d::math::{Pose, Rotation, Vector};
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 
 use crate::asset::Category;
+pub use crate::seed::derive_seed;
+pub use crate::shard::Shard;
 
 /// How instances are divided between train, validation and test.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -43,6 +44,29 @@ pub enum Part {
     Test,
 }
 
+impl std::str::FromStr for Split {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Split, String> {
+        match s {
+            "seen" => Ok(Split::Seen),
+            "unseen" => Ok(Split::Unseen),
+            _ => Err(format!("`{s}` is not a split (seen, unseen)")),
+        }
+    }
+}
+
+impl std::str::FromStr for Part {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Part, String> {
+        Part::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| format!("`{s}` is not a split part (train, val, test)"))
+    }
+}
+
 impl Part {
     /// All parts, in file order.
     pub const ALL: [Part; 3] = [Part::Train, Part::Val, Part::Test];
@@ -59,18 +83,6 @@ impl Part {
 
 /// The classes held out of training in the unseen split.
 pub const UNSEEN_CATEGORIES: [Category; 3] = [Category::Mug, Category::Knife, Category::Scissors];
-
-/// A seed derived from a base seed and a path of names, stable across platforms and runs.
-pub fn derive_seed(seed: u64, path: &[&str]) -> u64 {
-    let mut h = Sha256::new();
-    h.update(seed.to_le_bytes());
-    for p in path {
-        h.update((p.len() as u64).to_le_bytes());
-        h.update(p.as_bytes());
-    }
-    let d = h.finalize();
-    u64::from_le_bytes(d[..8].try_into().unwrap_or([0; 8]))
-}
 
 /// Assigns each instance (by shape id, with its class) to a part. Deterministic from
 /// `seed`; the order of `instances` does not matter.
@@ -117,76 +129,6 @@ pub fn assign_parts(instances: &[(String, Category)], split: Split, seed: u64) -
         }
     }
     parts
-}
-
-/// This process's share of the work: instance `k` (in shape-id order) belongs to shard
-/// `k % count`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-pub struct Shard {
-    /// This shard, 0-based.
-    pub index: usize,
-    /// The number of shards.
-    pub count: usize,
-}
-
-impl Shard {
-    /// The whole job.
-    pub const ALL: Shard = Shard { index: 0, count: 1 };
-
-    /// Parses `I/N` (0 <= I < N).
-    pub fn parse(s: &str) -> Result<Shard, String> {
-        let (i, n) = s
-            .split_once('/')
-            .ok_or_else(|| format!("`{s}`: expected I/N, e.g. 0/4"))?;
-        let index: usize = i
-            .trim()
-            .parse()
-            .map_err(|_| format!("`{s}`: `{i}` is not a shard index"))?;
-        let count: usize = n
-            .trim()
-            .parse()
-            .map_err(|_| format!("`{s}`: `{n}` is not a shard count"))?;
-        if count == 0 || index >= count {
-            return Err(format!("`{s}`: the index must be in 0..{count}"));
-        }
-        Ok(Shard { index, count })
-    }
-
-    /// The shard given by a scheduler's environment: Slurm array jobs
-    /// (`SLURM_ARRAY_TASK_ID` and `SLURM_ARRAY_TASK_COUNT`, task ids from
-    /// `SLURM_ARRAY_TASK_MIN`, default 0) or Kubernetes indexed jobs (`JOB_COMPLETION_INDEX`,
-    /// with the count from `GRASPBED_SHARDS`, since Kubernetes does not export it).
-    pub fn from_env(env: impl Fn(&str) -> Option<String>) -> Result<Option<Shard>, String> {
-        let num = |name: &str| -> Result<Option<usize>, String> {
-            env(name)
-                .map(|v| {
-                    v.trim()
-                        .parse::<usize>()
-                        .map_err(|_| format!("{name}=`{v}` is not a number"))
-                })
-                .transpose()
-        };
-        if let Some(id) = num("SLURM_ARRAY_TASK_ID")? {
-            let count = num("SLURM_ARRAY_TASK_COUNT")?
-                .ok_or("SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_COUNT is not")?;
-            let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
-            let index = id
-                .checked_sub(min)
-                .ok_or("SLURM_ARRAY_TASK_ID is below SLURM_ARRAY_TASK_MIN")?;
-            return Shard::parse(&format!("{index}/{count}")).map(Some);
-        }
-        if let Some(index) = num("JOB_COMPLETION_INDEX")? {
-            let count = num("GRASPBED_SHARDS")?
-                .ok_or("JOB_COMPLETION_INDEX is set: give the shard count in GRASPBED_SHARDS")?;
-            return Shard::parse(&format!("{index}/{count}")).map(Some);
-        }
-        Ok(None)
-    }
-
-    /// Whether instance number `k` is this shard's.
-    pub fn owns(&self, k: usize) -> bool {
-        k % self.count == self.index
-    }
 }
 
 /// A camera position on the sphere cap around `target`: distance, elevation above the
@@ -386,6 +328,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use rayon::prelude::*;
 
 use crate::asset::ObjectAsset;
+use crate::progress::{Cancelled, Progress};
 use crate::sensor::camera::{CameraBuilder, camera_matrix};
 use crate::sensor::io::{NpyArray, NpzSample, PartialRecord, ShapeRecord};
 use crate::sensor::noise::DepthNoise;
@@ -473,6 +416,9 @@ pub enum GenError {
         /// What failed.
         message: String,
     },
+    /// The caller cancelled the run (what was written stays).
+    #[error(transparent)]
+    Cancelled(#[from] Cancelled),
 }
 
 /// What a run did.
@@ -492,6 +438,26 @@ pub struct GenReport {
     pub failed: Vec<GenFailure>,
 }
 
+impl GenReport {
+    /// What `graspbed gen` prints for this shard's run into `out`.
+    pub fn to_text(&self, shard: Shard, out: &Path) -> String {
+        let mut text = format!(
+            "shard {}/{}: {} instances, {} samples written, {} already there, {} views dropped (object out of sight) -> {}",
+            shard.index,
+            shard.count,
+            self.instances,
+            self.written,
+            self.skipped,
+            self.dropped_views,
+            out.display()
+        );
+        if shard.is_partial() {
+            text.push_str("\nsharded run: join the shard folders with `graspbed gen-merge DIR...`");
+        }
+        text
+    }
+}
+
 /// A generation job that panicked.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Eq, PartialOrd, Ord)]
 pub struct GenFailure {
@@ -503,6 +469,16 @@ pub struct GenFailure {
     pub missing: usize,
     /// The panic's message.
     pub message: String,
+}
+
+impl std::fmt::Display for GenFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} ({}) crashed, {} sample(s) not written: {}",
+            self.shape_id, self.job, self.missing, self.message
+        )
+    }
 }
 
 /// One instance of the dataset.
@@ -576,12 +552,10 @@ fn normalized_arrays(cloud: &PointCloud, t: &Normalization) -> Vec<(&'static str
 }
 
 /// Renders this shard's samples into `options.out`, skipping those already there; when the
-/// run is not sharded, merges them into the dataset files too. `progress(done, total)` is
-/// called as samples complete.
-pub fn generate(
-    options: &GenOptions,
-    progress: &(dyn Fn(usize, usize) + Sync),
-) -> Result<GenReport, GenError> {
+/// run is not sharded, merges them into the dataset files too. `progress` hears of every
+/// sample finished; when it cancels, no new job starts, the samples written so far stay
+/// (a rerun renders only what is missing) and the call returns [`GenError::Cancelled`].
+pub fn generate(options: &GenOptions, progress: &dyn Progress) -> Result<GenReport, GenError> {
     if options.views == 0 || options.poses == 0 || options.points == 0 {
         return Err(GenError::Options(
             "--views, --poses and --points must be at least 1".into(),
@@ -599,13 +573,20 @@ pub fn generate(
         .map(|(_, i)| i)
         .collect();
     let total = mine.len() * (1 + options.poses * options.views);
-    let done = AtomicUsize::new(0);
     let (written, skipped, dropped) = (
         AtomicUsize::new(0),
         AtomicUsize::new(0),
         AtomicUsize::new(0),
     );
-    let tick = |n: usize| progress(done.fetch_add(n, Ordering::Relaxed) + n, total);
+    progress.start("samples", total);
+    let tick = |n: usize| progress.advance(n);
+    let stop = || {
+        if progress.cancelled() {
+            Err(GenError::Cancelled(Cancelled))
+        } else {
+            Ok(())
+        }
+    };
     let failed = std::sync::Mutex::new(Vec::new());
     let record = |inst: &Instance, job: String, missing: usize, message: String| {
         let failure = GenFailure {
@@ -624,6 +605,7 @@ pub fn generate(
     // Full shapes and metadata: one job per instance.
     mine.par_iter()
         .try_for_each(|inst| -> Result<(), GenError> {
+            stop()?;
             let id = &inst.asset.name;
             let meta_path = options
                 .out
@@ -689,6 +671,7 @@ pub fn generate(
         .collect();
     jobs.par_iter()
         .try_for_each(|&(inst, pose_index)| -> Result<(), GenError> {
+            stop()?;
             let id = &inst.asset.name;
             let view_ids: Vec<String> = (0..options.views)
                 .map(|v| format!("{pose_index}_{v}"))

@@ -108,6 +108,22 @@ pub struct RenderSummary {
     pub camera: Camera,
 }
 
+impl std::fmt::Display for RenderSummary {
+    /// `wrote FILE (N object pixels, M points)`, as `graspbed render` prints it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "wrote {} ({} object pixels",
+            self.out.display(),
+            self.object_pixels
+        )?;
+        if self.points > 0 {
+            write!(f, ", {} points", self.points)?;
+        }
+        write!(f, ")")
+    }
+}
+
 /// The object's world at rest: loaded, placed in its rest pose at the origin, settled.
 pub fn object_at_rest(object: Arc<ObjectAsset>) -> World {
     let pose = object.rest_pose(0.0, 0.0, 0.0);

@@ -1,6 +1,7 @@
 //! `graspbed bench trial`: the cost of one full physical trial, and how it scales across
 //! threads running independent trials.
 
+use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -67,12 +68,33 @@ pub struct TrialBench {
     pub speedup: f64,
 }
 
+impl TrialBench {
+    /// The figures in words, as `graspbed bench trial` prints them for `gripper`.
+    pub fn to_text(&self, gripper: &str) -> String {
+        format!(
+            "trial benchmark: {gripper} ({} steps per trial, held: {})\n  1 thread:  median {:.2} ms/trial (min {:.2}), {:.0} steps/s, {:.1} trials/s\n  {} threads: {:.1} trials/s = {:.2}x one thread",
+            self.steps_per_trial,
+            self.held,
+            self.median_ms_1_thread,
+            self.min_ms_1_thread,
+            self.steps_per_s_1_thread,
+            self.trials_per_s_1_thread,
+            self.threads,
+            self.trials_per_s_n_threads,
+            self.speedup
+        )
+    }
+}
+
 /// Times `trials` benchmark trials of `gripper` on one thread, then on `threads` threads.
 pub fn bench_trial(
     gripper: &Arc<GripperAsset>,
     trials: usize,
     threads: usize,
-) -> Result<TrialBench, AssetError> {
+) -> anyhow::Result<TrialBench> {
+    if trials == 0 || threads == 0 {
+        anyhow::bail!("--trials and --threads must be at least 1");
+    }
     let object = Arc::new(benchmark_cylinder()?);
     let pose = object.rest_pose(0.0, 0.0, 0.0);
     let scene = vec![(object, pose)];
@@ -134,9 +156,16 @@ pub fn bench_trial(
 pub fn bench_render(
     frames: usize,
     threads: usize,
-) -> Result<Vec<crate::sensor::raycast::bench::RayBench>, AssetError> {
+) -> anyhow::Result<Vec<crate::sensor::raycast::bench::RayBench>> {
+    if frames == 0 || threads == 0 {
+        anyhow::bail!("--frames and --threads must be at least 1");
+    }
     use crate::sensor::raycast::bench::{bench_frames, scene_a, scene_b};
-    let mug = ObjectAsset::load(&super::shipped_root().join("objects/mug_000"))?;
+    let mug = ObjectAsset::load(&crate::asset::locate(
+        Path::new("objects/mug_000"),
+        &[],
+        crate::asset::Want::FolderWith("object.toml"),
+    )?)?;
     let (scene, origins, dirs) = scene_a();
     let a = bench_frames(
         "a: 50k-triangle object filling the frame",
@@ -186,6 +215,26 @@ pub struct LoopBench {
     pub speedup: f64,
 }
 
+impl std::fmt::Display for LoopBench {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "loop benchmark: {} ({} trials, {} views)\n  overhead per trial on 1 thread: {:.1} ms median (render {:.1}, plan {:.1}, physics {:.1})\n  {:.1} trials/s on 1 thread, {:.1} on {} ({:.2}x)",
+            self.scenario,
+            self.trials,
+            self.views,
+            self.median_overhead_ms_1_thread,
+            self.median_render_ms,
+            self.median_plan_ms,
+            self.median_physics_ms,
+            self.trials_per_s_1_thread,
+            self.trials_per_s_n_threads,
+            self.threads,
+            self.speedup
+        )
+    }
+}
+
 /// Times `trials` trials of `scenario` (its own policy and model) on one thread, then on
 /// `threads` threads; `views` keeps only the scenario's first cameras.
 pub fn bench_loop(
@@ -194,6 +243,9 @@ pub fn bench_loop(
     threads: usize,
     views: Option<usize>,
 ) -> anyhow::Result<LoopBench> {
+    if trials == 0 || threads == 0 || views == Some(0) {
+        anyhow::bail!("--trials, --threads and --views must be at least 1");
+    }
     use super::episode::{ScenarioAssets, run_episode};
     use super::runner::{Cell, ModelPool};
     let mut scenario = super::scenario::Scenario::load(scenario)?;

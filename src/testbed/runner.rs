@@ -5,7 +5,6 @@
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -15,6 +14,7 @@ use super::stats::{Z95, rate, wilson_interval};
 use crate::affordance::model::{Model, ModelMetadata};
 use crate::grasp::score::TaskFailure;
 use crate::grasp::{GraspPolicy, policy_by_name};
+use crate::progress::{Cancelled, Progress};
 
 /// A policy and a model, by name and SPEC.
 #[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, serde::Deserialize)]
@@ -262,14 +262,11 @@ impl Cell {
                 0
             }
         };
-        let policy_box = policy_by_name(policy).ok_or_else(|| ScenarioError::Invalid {
+        let policy_box = policy_by_name(policy).map_err(|e| ScenarioError::Invalid {
             path: scenario.file.clone(),
             line: line_of(policy, &scenario.policy),
             field: "policy".into(),
-            message: format!(
-                "unknown policy `{policy}`: use {}",
-                crate::grasp::policy::POLICY_NAMES.join(", ")
-            ),
+            message: e.to_string(),
         })?;
         let model = models.get(spec).map_err(|message| ScenarioError::Invalid {
             path: scenario.file.clone(),
@@ -287,6 +284,44 @@ impl Cell {
             model,
         })
     }
+
+    /// A cell of any policy and any model (your own [`AffordanceModel`] as
+    /// `Model::Blind(Arc::new(m))`), named in reports by the policy's name and the model's.
+    ///
+    /// [`AffordanceModel`]: crate::affordance::model::AffordanceModel
+    pub fn custom(scenario: &Scenario, policy: Box<dyn GraspPolicy>, model: Model) -> Cell {
+        Cell {
+            key: CellKey {
+                scenario: scenario.name.clone(),
+                policy: policy.name().into(),
+                model: model.metadata().name,
+            },
+            policy,
+            model,
+        }
+    }
+}
+
+/// Runs every trial of `cell` on the scenario of `assets`, in parallel; the records come
+/// back in trial order with their summary.
+pub fn run_cell(
+    assets: &ScenarioAssets,
+    cell: &Cell,
+    progress: &dyn Progress,
+) -> Result<CellResult, Cancelled> {
+    let trials = assets.scenario.trials;
+    progress.start(&assets.scenario.name, trials);
+    let results = run_cells(
+        &RunPlan {
+            assets,
+            cells: std::slice::from_ref(cell),
+            trials,
+            owns: &|_| true,
+        },
+        progress,
+    );
+    progress.finish();
+    Ok(results?.remove(0))
 }
 
 /// Models started once per SPEC and shared by every cell that names them (an external
@@ -321,29 +356,35 @@ pub struct RunPlan<'a> {
 }
 
 /// Runs every owned (cell, trial) unit of `plan` in parallel; results come back per cell in
-/// trial order, whatever the thread count.
-pub fn run_cells(plan: &RunPlan, progress: &ProgressBar) -> Vec<CellResult> {
+/// trial order, whatever the thread count. `progress` hears of each trial done; once it says
+/// [`Progress::cancelled`], no further trial starts and the call returns [`Cancelled`].
+pub fn run_cells(plan: &RunPlan, progress: &dyn Progress) -> Result<Vec<CellResult>, Cancelled> {
     let units: Vec<(usize, usize)> = (0..plan.cells.len())
         .flat_map(|c| (0..plan.trials).map(move |t| (c, t)))
         .enumerate()
         .filter(|(k, _)| (plan.owns)(*k))
         .map(|(_, u)| u)
         .collect();
-    let records: Vec<(usize, TrialRecord)> = units
+    let records: Option<Vec<(usize, TrialRecord)>> = units
         .par_iter()
         .map(|&(c, t)| {
+            if progress.cancelled() {
+                return None;
+            }
             let cell = &plan.cells[c];
             let (record, _) = run_episode(plan.assets, cell.policy.as_ref(), &cell.model, t, false);
-            progress.inc(1);
-            (c, record)
+            progress.advance(1);
+            Some((c, record))
         })
         .collect();
+    let records = records.ok_or(Cancelled)?;
     let threshold = plan.assets.scenario.task_threshold;
     let mut per_cell: Vec<Vec<TrialRecord>> = plan.cells.iter().map(|_| Vec::new()).collect();
     for (c, r) in records {
         per_cell[c].push(r);
     }
-    plan.cells
+    Ok(plan
+        .cells
         .iter()
         .zip(per_cell)
         .map(|(cell, trials)| {
@@ -355,25 +396,13 @@ pub fn run_cells(plan: &RunPlan, progress: &ProgressBar) -> Vec<CellResult> {
                 trials,
             }
         })
-        .collect()
+        .collect())
 }
 
 /// Re-runs one trial of a cell keeping its view, for a picture (trials are deterministic, so
 /// it is the trial that was recorded).
 pub fn capture_trial(assets: &ScenarioAssets, cell: &Cell, trial: usize) -> Option<Capture> {
     run_episode(assets, cell.policy.as_ref(), &cell.model, trial, true).1
-}
-
-/// A progress bar for `n` trials (hidden when stderr is not a terminal).
-pub fn trial_progress(n: usize, label: &str) -> ProgressBar {
-    let bar = ProgressBar::new(n as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} trials ({eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
-    bar.set_prefix(label.to_string());
-    bar
 }
 
 /// Loads every scenario file, reporting the first that is wrong.
@@ -401,8 +430,6 @@ pub struct RunOptions {
     pub model: Option<String>,
     /// Policy instead of the scenarios' own.
     pub policy: Option<String>,
-    /// Show progress bars.
-    pub progress: bool,
 }
 
 /// A finished run: the loaded scenarios, their cells (to re-run trials for pictures) and
@@ -416,23 +443,50 @@ pub struct ScenarioRun {
     pub report: super::report::RunReport,
 }
 
-/// Runs each scenario with its policy and model (or those of `options`) and judges its
+/// Why a run of scenarios stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// A scenario, its assets, its policy or its model is wrong.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// The caller cancelled the run.
+    #[error(transparent)]
+    Cancelled(#[from] Cancelled),
+}
+
+/// Runs each scenario file with its policy and model (or those of `options`) and judges its
 /// expectations. Pictures are not drawn here (see [`capture_trial`]).
 pub fn run_scenarios(
     files: &[std::path::PathBuf],
     options: &RunOptions,
-) -> Result<ScenarioRun, ScenarioError> {
-    let mut scenarios = Vec::new();
-    for f in files {
-        let mut s = Scenario::load(f)?;
-        if let Some(seed) = options.seed {
-            s.seed = seed;
-        }
-        if let Some(t) = options.trials {
-            s.trials = t;
-        }
-        scenarios.push(Arc::new(ScenarioAssets::load(s)?));
-    }
+    progress: &dyn Progress,
+) -> Result<ScenarioRun, RunError> {
+    let scenarios = files
+        .iter()
+        .map(|f| Scenario::load(f))
+        .collect::<Result<Vec<_>, _>>()?;
+    run_scenarios_of(scenarios, options, progress)
+}
+
+/// Runs scenarios given as values (loaded from files or built in code, see
+/// [`super::scenario::ScenarioBuilder`]) as [`run_scenarios`] does.
+pub fn run_scenarios_of(
+    scenarios: Vec<Scenario>,
+    options: &RunOptions,
+    progress: &dyn Progress,
+) -> Result<ScenarioRun, RunError> {
+    let scenarios = scenarios
+        .into_iter()
+        .map(|mut s| {
+            if let Some(seed) = options.seed {
+                s.seed = seed;
+            }
+            if let Some(t) = options.trials {
+                s.trials = t;
+            }
+            ScenarioAssets::load(s).map(Arc::new)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     let mut models = ModelPool::default();
     let mut all_cells = Vec::new();
     let mut reports = Vec::new();
@@ -448,11 +502,7 @@ pub fn run_scenarios(
             .unwrap_or_else(|| s.model.value.clone());
         let judged = policy == s.policy.value && spec == s.model.value;
         let cells = vec![Cell::new(s, &policy, &spec, &mut models)?];
-        let progress = if options.progress {
-            trial_progress(s.trials * cells.len(), &s.name)
-        } else {
-            ProgressBar::hidden()
-        };
+        progress.start(&s.name, s.trials * cells.len());
         let results = run_cells(
             &RunPlan {
                 assets,
@@ -460,9 +510,10 @@ pub fn run_scenarios(
                 trials: s.trials,
                 owns: &|_| true,
             },
-            &progress,
+            progress,
         );
-        progress.finish_and_clear();
+        progress.finish();
+        let results = results?;
         let unmet = if judged {
             results
                 .iter()
@@ -538,26 +589,4 @@ pub fn picture_trials(result: &CellResult) -> Vec<(&'static str, usize)> {
         out.push(("worst", w));
     }
     out
-}
-
-/// `graspbed run`: runs the scenarios, draws the pictures (unless `pictures` is false) and
-/// writes the report folder.
-pub fn run_and_write(
-    files: &[std::path::PathBuf],
-    options: &RunOptions,
-    dir: &std::path::Path,
-    pictures: bool,
-) -> anyhow::Result<super::report::RunReport> {
-    let ScenarioRun {
-        assets,
-        cells,
-        mut report,
-    } = run_scenarios(files, options)?;
-    if pictures {
-        for ((a, cells), s) in assets.iter().zip(&cells).zip(&mut report.scenarios) {
-            s.pictures = super::report::write_pictures(a, cells, &s.cells, dir)?;
-        }
-    }
-    report.write_dir(dir)?;
-    Ok(report)
 }

@@ -5,15 +5,13 @@
 
 use std::path::{Path, PathBuf};
 
-use indicatif::ProgressBar;
+use crate::progress::Progress;
+use crate::testbed::compare::{Comparison, ComparisonPart, cell_trials};
+use crate::testbed::episode::ScenarioAssets;
+use crate::testbed::runner::{Cell, ModelPool, RunPlan, run_cells};
+use crate::testbed::scenario::Scenario;
 
-use super::compare::{Comparison, ComparisonPart, cell_trials};
-use super::episode::ScenarioAssets;
-use super::runner::{Cell, ModelPool, RunPlan, run_cells, trial_progress};
-use super::scenario::Scenario;
-use super::shipped_root;
-
-/// The demo's scenario, relative to the graspbed checkout.
+/// The demo's scenario: the asset folder's (`--assets`, `$GRASPBED_HOME`) or the embedded one.
 pub const DEMO_SCENARIO: &str = "scenarios/mug_handle.toml";
 /// The policies it compares.
 pub const DEMO_POLICIES: [&str; 2] = ["affordance", "antipodal"];
@@ -33,11 +31,37 @@ pub struct DemoResult {
     pub out: PathBuf,
     /// The pictures, relative to `out`.
     pub pictures: Vec<String>,
+    /// Trials per cell.
+    pub trials: usize,
+}
+
+impl std::fmt::Display for DemoResult {
+    /// What `graspbed demo` prints: the comparison table and where the files are.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "graspbed demo: {} ({} trials per cell): policies {} x models {}",
+            self.scenario.display(),
+            self.trials,
+            DEMO_POLICIES.join(", "),
+            DEMO_MODELS.join(", ")
+        )?;
+        writeln!(f, "{}", self.comparison.table())?;
+        write!(
+            f,
+            "report: {}/compare.md (CSV, JSON and charts beside it)",
+            self.out.display()
+        )?;
+        for p in &self.pictures {
+            write!(f, "\npicture: {}/{p}", self.out.display())?;
+        }
+        Ok(())
+    }
 }
 
 /// Runs the demo with `trials` per cell and writes its outputs into `out`.
-pub fn run_demo(trials: usize, out: &Path, progress: bool) -> anyhow::Result<DemoResult> {
-    let file = shipped_root().join(DEMO_SCENARIO);
+pub fn run_demo(trials: usize, out: &Path, progress: &dyn Progress) -> anyhow::Result<DemoResult> {
+    let file = crate::asset::locate(Path::new(DEMO_SCENARIO), &[], crate::asset::Want::File)?;
     let assets = ScenarioAssets::load(Scenario::load(&file)?)?;
     let mut models = ModelPool::default();
     let mut cells = Vec::new();
@@ -46,11 +70,7 @@ pub fn run_demo(trials: usize, out: &Path, progress: bool) -> anyhow::Result<Dem
             cells.push(Cell::new(&assets.scenario, p, m, &mut models)?);
         }
     }
-    let bar = if progress {
-        trial_progress(cells.len() * trials, "demo")
-    } else {
-        ProgressBar::hidden()
-    };
+    progress.start("demo", cells.len() * trials);
     let results = run_cells(
         &RunPlan {
             assets: &assets,
@@ -58,20 +78,22 @@ pub fn run_demo(trials: usize, out: &Path, progress: bool) -> anyhow::Result<Dem
             trials,
             owns: &|_| true,
         },
-        &bar,
+        progress,
     );
-    bar.finish_and_clear();
+    progress.finish();
+    let results = results?;
     let comparison = Comparison::of(&ComparisonPart {
         trials,
         shard: [0, 1],
         cells: cell_trials(&results, assets.scenario.task_threshold),
     });
-    comparison.write_dir(out)?;
-    let pictures = super::report::write_pictures(&assets, &cells, &results, out)?;
+    super::write_comparison(&comparison, out)?;
+    let pictures = super::pictures::write_pictures(&assets, &cells, &results, out)?;
     Ok(DemoResult {
         scenario: file,
         comparison,
         out: out.to_path_buf(),
         pictures,
+        trials,
     })
 }

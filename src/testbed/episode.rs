@@ -11,7 +11,6 @@ use rand_chacha::ChaCha8Rng;
 use rapier3d::math::{Pose, Vector};
 use serde::Serialize;
 
-use super::dataset::derive_seed;
 use super::scenario::{CameraSpec, Placement, Scenario, ScenarioError};
 use crate::affordance::model::resolved_label;
 use crate::affordance::model::{GroundTruth, Model, ModelInput};
@@ -23,9 +22,10 @@ use crate::grasp::score::{
     TaskFailure, TaskScore, score_outcome, score_unexecuted, touching_contacts,
 };
 use crate::grasp::{
-    GraspPolicy, GripperGeometry, Observation, PlannedGrasp, TrialConfig, TrialOutcome,
+    CameraView, GraspPolicy, GripperGeometry, Observation, PlannedGrasp, TrialConfig, TrialOutcome,
     execute_grasp,
 };
+use crate::seed::derive_seed;
 use crate::sensor::render::{MeshBvhCache, RenderScene};
 use crate::sensor::sampling::SamplingMethod;
 use crate::sensor::{Camera, CameraBuilder, DepthFrame, HitTarget, PointCloud};
@@ -204,6 +204,8 @@ struct Observed {
     /// Target points before sampling.
     observed: usize,
     first_frame: Option<DepthFrame>,
+    /// Each camera, with its frame when the policy asked for depth.
+    cameras: Vec<CameraView>,
 }
 
 /// Runs trial `index` of the scenario with `policy` and `model`; `capture` keeps the view for
@@ -267,7 +269,7 @@ fn episode(
     timings.scene_ms = ms(t);
 
     let t = Instant::now();
-    let observed = match observe(assets, &world, seed, capture) {
+    let observed = match observe(assets, &world, seed, capture, policy.wants_depth()) {
         Ok(o) => o,
         Err(e) => return (unexecuted(TaskFailure::NoGraspFound, e, 0, timings), None),
     };
@@ -315,11 +317,12 @@ fn episode(
 
     let t = Instant::now();
     let observation = Observation {
-        points: &observed.cloud.points,
-        normals: &observed.cloud.normals,
         scores: Some(&scores),
         obstacles: &observed.obstacles,
-        table_z: 0.0,
+        instruction: &s.instruction,
+        cameras: &observed.cameras,
+        opening_range: [0.0, assets.geometry.max_opening],
+        ..Observation::of_cloud(&observed.cloud.points, &observed.cloud.normals)
     };
     let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(seed, &["policy", policy.name()]));
     let planned = policy.propose(&observation, &assets.geometry, &mut rng);
@@ -559,6 +562,7 @@ fn observe(
     world: &World,
     seed: u64,
     keep_frame: bool,
+    keep_depth: bool,
 ) -> Result<Observed, String> {
     let s = &assets.scenario;
     let target = s.target;
@@ -568,6 +572,7 @@ fn observe(
     let mut target_clouds = Vec::new();
     let mut obstacle_clouds = Vec::new();
     let mut first_frame = None;
+    let mut cameras = Vec::with_capacity(s.cameras.len());
     for (k, spec) in s.cameras.iter().enumerate() {
         let camera = camera_of(spec, centre)?;
         let frame = scene
@@ -588,6 +593,10 @@ fn observe(
             // The picture shows the whole scene, table included, without noise.
             first_frame = Some(scene.render(&camera).map_err(|e| e.to_string())?);
         }
+        cameras.push(CameraView {
+            camera,
+            depth: keep_depth.then_some(frame),
+        });
     }
     let fused = PointCloud::fuse(&target_clouds);
     let observed = fused.len();
@@ -608,5 +617,6 @@ fn observe(
         obstacles,
         observed,
         first_frame,
+        cameras,
     })
 }

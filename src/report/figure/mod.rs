@@ -1,0 +1,5 @@
+//! Figures: bar charts of rates with their intervals and pictures of a trial (the view, the
+//! scored points, the grasp and the contacts), drawn with plotters and image.
+
+pub mod chart;
+pub mod picture;
