@@ -312,7 +312,7 @@ fn crash_one_pose(shape_id: &str, pose: usize) {
 
 #[test]
 fn a_crashing_job_is_reported_and_the_rest_of_the_dataset_is_written() {
-    use graspbed::run::dataset::{GenOptions, Split, generate};
+    use graspbed::data::dataset::{GenOptions, Split, generate};
     let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
     let options = |out: &Path, hook: Option<fn(&str, usize)>| GenOptions {
         objects: OBJECTS[..2].iter().map(|o| repo.join(o)).collect(),
@@ -326,7 +326,11 @@ fn a_crashing_job_is_reported_and_the_rest_of_the_dataset_is_written() {
         ..GenOptions::default()
     };
     let crashed = temp_dir("gen-crash");
-    let report = generate(&options(&crashed, Some(crash_one_pose)), &|_, _| {}).unwrap();
+    let report = generate(
+        &options(&crashed, Some(crash_one_pose)),
+        &graspbed::progress::Silent,
+    )
+    .unwrap();
     assert_eq!(report.failed.len(), 1, "{:?}", report.failed);
     let f = &report.failed[0];
     assert_eq!(
@@ -347,10 +351,10 @@ fn a_crashing_job_is_reported_and_the_rest_of_the_dataset_is_written() {
 
     // Rerun without the crash: only the missing samples are rendered, and the folder is
     // byte-identical to a run that never crashed.
-    let again = generate(&options(&crashed, None), &|_, _| {}).unwrap();
+    let again = generate(&options(&crashed, None), &graspbed::progress::Silent).unwrap();
     assert!(again.failed.is_empty());
     assert_eq!(again.written + again.dropped_views, 2);
     let clean = temp_dir("gen-clean");
-    generate(&options(&clean, None), &|_, _| {}).unwrap();
+    generate(&options(&clean, None), &graspbed::progress::Silent).unwrap();
     assert!(files(&crashed) == files(&clean));
 }

@@ -13,9 +13,9 @@ use graspbed::affordance::learned::train::{TrainCloud, TrainEvent, TrainOptions,
 use graspbed::affordance::learned::weights::WeightsError;
 use graspbed::affordance::learned::{Learned, shipped_weights_path};
 use graspbed::affordance::model::{Model, SpecError};
+use graspbed::data::dataset::{GenOptions, Part, Split, generate};
+use graspbed::data::train::training_clouds;
 use graspbed::progress::Silent;
-use graspbed::run::dataset::{GenOptions, Part, Split, generate};
-use graspbed::run::train::training_clouds;
 use graspbed::sensor::DepthNoise;
 
 /// candle's spinning thread pool makes small steps several times slower on a loaded 2-core
@@ -47,7 +47,7 @@ fn gen_set(out: &Path, objects: &[&str], views: usize, points: usize, seed: u64)
         split: Split::Seen,
         ..GenOptions::default()
     };
-    generate(&options, &|_, _| {}).unwrap();
+    generate(&options, &Silent).unwrap();
 }
 
 fn all_clouds(dir: &Path) -> Vec<TrainCloud> {

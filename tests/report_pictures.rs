@@ -10,8 +10,8 @@ use std::time::Instant;
 
 use common::{TempDir, temp_dir};
 use graspbed::asset::{Affordance, ObjectAsset};
-use graspbed::run::chart::{Bar, BarGroup, write_bar_chart};
-use graspbed::run::picture::{
+use graspbed::report::figure::chart::{Bar, BarGroup, write_bar_chart};
+use graspbed::report::figure::picture::{
     GraspGlyph, HELD_COLOUR, PictureInput, grasp_picture, write_grasp_picture,
 };
 use graspbed::sensor::render::{MeshBvhCache, RenderScene};

@@ -10,9 +10,9 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use common::{repo, temp_dir};
-use graspbed::run::compare::{CompareOptions, Comparison, clearly_better, run_comparison};
-use graspbed::run::runner::{RunOptions, run_scenarios};
-use graspbed::run::scenario::scenario_files;
+use graspbed::testbed::compare::{CompareOptions, Comparison, clearly_better, run_comparison};
+use graspbed::testbed::runner::{RunOptions, run_scenarios};
+use graspbed::testbed::scenario::scenario_files;
 
 fn graspbed(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_graspbed"))
@@ -38,7 +38,7 @@ fn without_timings(v: &mut serde_json::Value) {
 fn every_shipped_scenario_meets_its_expectations() {
     let files = scenario_files(&[repo("scenarios")]).unwrap();
     assert!(files.len() >= 12, "{} scenario files", files.len());
-    let report = run_scenarios(&files, &RunOptions::default())
+    let report = run_scenarios(&files, &RunOptions::default(), &graspbed::progress::Silent)
         .unwrap()
         .report;
     let failed: Vec<String> = report
@@ -87,14 +87,16 @@ fn every_shipped_scenario_meets_its_expectations() {
 /// The oracle-guided `affordance` policy beats plain `antipodal` on task success in
 /// `scenario`, with disjoint Wilson intervals over `trials` paired trials per policy.
 fn assert_affordance_beats_antipodal(scenario: &str, trials: usize) {
-    let part = run_comparison(&CompareOptions {
-        scenarios: vec![repo(scenario)],
-        policies: vec!["affordance".into(), "antipodal".into()],
-        models: vec!["oracle".into()],
-        trials,
-        shard: None,
-        progress: false,
-    })
+    let part = run_comparison(
+        &CompareOptions {
+            scenarios: vec![repo(scenario)],
+            policies: vec!["affordance".into(), "antipodal".into()],
+            models: vec!["oracle".into()],
+            trials,
+            shard: None,
+        },
+        &graspbed::progress::Silent,
+    )
     .unwrap();
     let c = Comparison::of(&part);
     let row = |p: &str| {
@@ -139,7 +141,11 @@ fn runs_are_bit_identical_for_any_thread_count() {
             .num_threads(threads)
             .build()
             .unwrap();
-        let report = pool.install(|| run_scenarios(&files, &options).unwrap().report);
+        let report = pool.install(|| {
+            run_scenarios(&files, &options, &graspbed::progress::Silent)
+                .unwrap()
+                .report
+        });
         let mut v = serde_json::to_value(&report).unwrap();
         without_timings(&mut v);
         v
@@ -520,10 +526,10 @@ impl graspbed::grasp::policy::GraspPolicy for PanicsSometimes {
 
 #[test]
 fn a_trial_that_panics_is_recorded_as_crashed_and_the_run_goes_on() {
-    use graspbed::run::episode::ScenarioAssets;
-    use graspbed::run::runner::{Cell, CellKey, ModelPool, RunPlan, run_cells};
+    use graspbed::testbed::episode::ScenarioAssets;
+    use graspbed::testbed::runner::{Cell, CellKey, ModelPool, RunPlan, run_cells};
     let scenario =
-        graspbed::run::scenario::Scenario::load(&repo("scenarios/mug_handle.toml")).unwrap();
+        graspbed::testbed::scenario::Scenario::load(&repo("scenarios/mug_handle.toml")).unwrap();
     let assets = ScenarioAssets::load(scenario).unwrap();
     let antipodal = graspbed::grasp::policy::policy_by_name("antipodal").unwrap();
     let cell = Cell {
@@ -542,7 +548,9 @@ fn a_trial_that_panics_is_recorded_as_crashed_and_the_run_goes_on() {
         trials: 8,
         owns: &|_| true,
     };
-    let result = run_cells(&plan, &indicatif::ProgressBar::hidden()).remove(0);
+    let result = run_cells(&plan, &graspbed::progress::Silent)
+        .unwrap()
+        .remove(0);
     assert_eq!(result.trials.len(), 8, "every trial has its record");
     let crashed = result
         .trials
