@@ -1,3 +1,5 @@
+#![warn(missing_docs)]
+
 //! graspbed: a simulation-in-the-loop grasp testbed for language-conditioned affordance models.
 //!
 //! A rapier scene loads URDF grippers and mesh objects, executes grasps for real and records
@@ -21,6 +23,7 @@ pub mod affordance;
 pub mod asset;
 pub mod cli;
 pub mod data;
+pub mod error;
 pub mod grasp;
 pub mod io;
 pub mod panic;

@@ -1,6 +1,6 @@
 //! `graspbed metrics`: the benchmark's metrics of predictions stored in a JSON file.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::Deserialize;
 
@@ -19,34 +19,10 @@ pub struct MetricsInput {
     pub labels: Vec<String>,
 }
 
-/// Why the file could not be evaluated.
-#[derive(Debug, thiserror::Error)]
-pub enum MetricsFileError {
-    /// Unreadable.
-    #[error("{}: {source}", path.display())]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The error.
-        source: std::io::Error,
-    },
-    /// Not the expected JSON.
-    #[error("{}: {message}", path.display())]
-    Parse {
-        /// The file.
-        path: PathBuf,
-        /// What serde reported (with line and column).
-        message: String,
-    },
-    /// The rows are inconsistent.
-    #[error("{}: {message}", path.display())]
-    Invalid {
-        /// The file.
-        path: PathBuf,
-        /// What is wrong.
-        message: String,
-    },
-}
+crate::error::file_error!(
+    /// Why the file could not be evaluated.
+    MetricsFileError
+);
 
 /// Reads `path` and evaluates it.
 pub fn metrics_file(
@@ -61,10 +37,7 @@ pub fn metrics_file(
         path: path.to_path_buf(),
         message: e.to_string(),
     })?;
-    let invalid = |message: String| MetricsFileError::Invalid {
-        path: path.to_path_buf(),
-        message,
-    };
+    let invalid = |message: String| MetricsFileError::invalid(path, "", message);
     if input.gt.len() != input.pred.len() || input.gt.len() != input.labels.len() {
         return Err(invalid(format!(
             "{} gt rows, {} pred rows and {} labels: one of each per sample",

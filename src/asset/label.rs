@@ -12,6 +12,8 @@ use serde::{Deserialize, Serialize};
 /// One of the 18 affordance labels of 3D AffordanceNet, in the benchmark's channel order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+// The variants are the benchmark's own label names; a doc line each would only repeat them.
+#[allow(missing_docs)]
 pub enum Affordance {
     Grasp,
     Contain,
@@ -169,6 +171,8 @@ impl FromStr for Affordance {
 /// One of the 23 object classes of 3D AffordanceNet.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+// The variants are 3D AffordanceNet's 23 class names.
+#[allow(missing_docs)]
 pub enum Category {
     Bag,
     Bed,

@@ -52,11 +52,8 @@ pub struct ScenarioAssets {
 impl ScenarioAssets {
     /// Loads the scenario's gripper and objects and settles what the task means.
     pub fn load(scenario: Scenario) -> Result<ScenarioAssets, ScenarioError> {
-        let asset_error = |field: &str, e: &dyn std::fmt::Display| ScenarioError::Invalid {
-            path: scenario.file.clone(),
-            line: 0,
-            field: field.into(),
-            message: e.to_string(),
+        let asset_error = |field: &str, e: &dyn std::fmt::Display| {
+            ScenarioError::invalid(&scenario.file, crate::error::field(field), e.to_string())
         };
         let gripper = Arc::new(
             GripperAsset::load(&scenario.gripper).map_err(|e| asset_error("gripper", &e))?,

@@ -262,17 +262,22 @@ impl Cell {
                 0
             }
         };
-        let policy_box = policy_by_name(policy).map_err(|e| ScenarioError::Invalid {
-            path: scenario.file.clone(),
-            line: line_of(policy, &scenario.policy),
-            field: "policy".into(),
-            message: e.to_string(),
+        let field = crate::error::field;
+        let policy_box = policy_by_name(policy).map_err(|e| {
+            ScenarioError::invalid_at(
+                &scenario.file,
+                line_of(policy, &scenario.policy),
+                field("policy"),
+                e.to_string(),
+            )
         })?;
-        let model = models.get(spec).map_err(|message| ScenarioError::Invalid {
-            path: scenario.file.clone(),
-            line: line_of(spec, &scenario.model),
-            field: "model".into(),
-            message,
+        let model = models.get(spec).map_err(|message| {
+            ScenarioError::invalid_at(
+                &scenario.file,
+                line_of(spec, &scenario.model),
+                field("model"),
+                message,
+            )
         })?;
         Ok(Cell {
             key: CellKey {

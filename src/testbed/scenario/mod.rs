@@ -26,38 +26,10 @@ use crate::grasp::policy::policy_by_name;
 use crate::grasp::{Disturbances, TaskFailure, TrialConfig};
 use crate::sensor::DepthNoise;
 
-/// Why a scenario file cannot be used.
-#[derive(Debug, thiserror::Error)]
-pub enum ScenarioError {
-    /// The file cannot be read.
-    #[error("cannot read {}: {message}", path.display())]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// What failed.
-        message: String,
-    },
-    /// Not valid TOML, or not the scenario format (the message names the line and column).
-    #[error("{}: {message}", path.display())]
-    Parse {
-        /// The file.
-        path: PathBuf,
-        /// The parser's message.
-        message: String,
-    },
-    /// A field's value is not usable.
-    #[error("{}:{line}: field `{field}`: {message}", path.display())]
-    Invalid {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line of the value.
-        line: usize,
-        /// The field.
-        field: String,
-        /// What is wrong and what would be right.
-        message: String,
-    },
-}
+crate::error::file_error!(
+    /// Why a scenario file cannot be used.
+    ScenarioError
+);
 
 /// A number, or a range `[lo, hi]` drawn uniformly per trial.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -358,10 +330,7 @@ pub struct Scenario {
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::io(path, e))?;
         Scenario::parse(path, &text)
     }
 
@@ -540,12 +509,7 @@ impl Scenario {
     /// An error about a located value of this scenario (a model SPEC that will not start,
     /// say), naming the file and line.
     pub fn error_at(&self, at: &Located, field: &str, message: impl Into<String>) -> ScenarioError {
-        ScenarioError::Invalid {
-            path: self.file.clone(),
-            line: at.line,
-            field: field.into(),
-            message: message.into(),
-        }
+        ScenarioError::invalid_at(&self.file, at.line, crate::error::field(field), message)
     }
 }
 
@@ -559,10 +523,7 @@ pub fn scenario_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, ScenarioError> 
         let p = &locate_arg(p, Want::Any).unwrap_or_else(|_| p.clone());
         if p.is_dir() {
             let mut files: Vec<PathBuf> = std::fs::read_dir(p)
-                .map_err(|e| ScenarioError::Io {
-                    path: p.clone(),
-                    message: e.to_string(),
-                })?
+                .map_err(|e| ScenarioError::io(p, e))?
                 .filter_map(|e| e.ok().map(|e| e.path()))
                 .filter(|f| f.extension().is_some_and(|x| x == "toml"))
                 .collect();
@@ -598,12 +559,12 @@ impl Validator<'_> {
         field: &str,
         message: impl Into<String>,
     ) -> ScenarioError {
-        ScenarioError::Invalid {
-            path: self.path.to_path_buf(),
-            line: self.line(span),
-            field: field.into(),
-            message: message.into(),
-        }
+        ScenarioError::invalid_at(
+            self.path,
+            self.line(span),
+            crate::error::field(field),
+            message,
+        )
     }
 
     fn located(&self, s: &Spanned<String>) -> Located {
