@@ -47,4 +47,6 @@ fn main() {
     let digest = hash.finalize();
     let key: String = digest[..8].iter().map(|b| format!("{b:02x}")).collect();
     println!("cargo:rustc-env=GRASPBED_EMBEDDED_HASH={key}");
+    // Where `include_dir!` reads the folders from, at compile time only.
+    println!("cargo:rustc-env=GRASPBED_EMBED_ROOT={}", root.display());
 }

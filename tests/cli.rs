@@ -156,3 +156,140 @@ fn the_demo_runs_the_loop_and_writes_its_comparison() {
         assert!(img.width() >= 320 && img.height() >= 240, "{f}");
     }
 }
+
+/// The binary copied out of the build tree and run from an empty folder, with its own cache:
+/// every asset it uses comes from the copy embedded in it.
+fn installed(dir: &std::path::Path) -> impl Fn(&std::path::Path, &[&str]) -> std::process::Output {
+    let bin = dir.join("bin").join("graspbed");
+    std::fs::create_dir_all(bin.parent().unwrap()).unwrap();
+    std::fs::copy(env!("CARGO_BIN_EXE_graspbed"), &bin).unwrap();
+    let cache = dir.join("cache");
+    move |cwd: &std::path::Path, args: &[&str]| {
+        Command::new(&bin)
+            .args(args)
+            .current_dir(cwd)
+            .env("GRASPBED_CACHE_DIR", &cache)
+            .env_remove("GRASPBED_HOME")
+            .env_remove("GRASPBED_LEARNED_WEIGHTS")
+            .output()
+            .expect("the copied binary runs")
+    }
+}
+
+fn ok(out: &std::process::Output) -> String {
+    assert!(
+        out.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn a_copied_binary_runs_the_shipped_scenarios_from_an_empty_folder() {
+    let dir = temp_dir("installed");
+    let run = installed(&dir);
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let list = ok(&run(&empty, &["assets", "list"]));
+    for name in [
+        "robots/franka_like",
+        "objects/mug_000",
+        "scenarios/mug_handle.toml",
+    ] {
+        assert!(list.contains(name), "{list}");
+    }
+    let text = ok(&run(
+        &empty,
+        &[
+            "run",
+            "scenarios/mug_handle.toml",
+            "--trials",
+            "2",
+            "--model",
+            "learned",
+            "--no-pictures",
+        ],
+    ));
+    assert!(
+        text.contains("mug_handle") && text.contains("learned"),
+        "{text}"
+    );
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(empty.join("graspbed-report/report.json")).unwrap())
+            .unwrap();
+    let cell = &report["scenarios"][0]["cells"][0];
+    assert_eq!(cell["summary"]["trials"], 2, "{cell}");
+    assert_eq!(cell["model_metadata"]["name"], "learned", "{cell}");
+    // The embedded copy was unpacked into the cache, not read from the source tree.
+    let gripper = report["scenarios"][0]["gripper"].as_str().unwrap();
+    assert!(
+        gripper.starts_with(dir.join("cache").to_str().unwrap()),
+        "{gripper}"
+    );
+    // An unknown name lists the places it tried, the embedded copy last.
+    let out = run(&empty, &["check", "robots/no_such_hand"]);
+    assert!(!out.status.success());
+    // A local folder of the same name wins over the embedded copy.
+    let exported = ok(&run(
+        &empty,
+        &["assets", "export", "mine", "robots/parallel_jaw"],
+    ));
+    assert!(exported.contains("wrote"), "{exported}");
+    assert!(
+        empty
+            .join("mine/robots/parallel_jaw/gripper.toml")
+            .is_file()
+    );
+    let check = ok(&run(
+        &empty,
+        &["--assets", "mine", "check", "robots/parallel_jaw"],
+    ));
+    assert!(check.contains("parallel"), "{check}");
+}
+
+#[test]
+fn init_writes_a_starter_project_that_runs() {
+    let dir = temp_dir("init");
+    let run = installed(&dir);
+    let said = ok(&run(&dir, &["init", "proj"]));
+    assert!(said.contains("my_first_scenario.toml"), "{said}");
+    let proj = dir.join("proj");
+    for f in [
+        "robots/franka_like/gripper.toml",
+        "objects/mug_000/object.toml",
+        "scenarios/my_first_scenario.toml",
+        "README.md",
+    ] {
+        assert!(proj.join(f).is_file(), "{f} missing");
+    }
+    assert_eq!(
+        std::fs::read_to_string(proj.join("README.md"))
+            .unwrap()
+            .lines()
+            .count(),
+        3
+    );
+    let text = ok(&run(
+        &proj,
+        &[
+            "run",
+            "scenarios/my_first_scenario.toml",
+            "--trials",
+            "3",
+            "--no-pictures",
+        ],
+    ));
+    assert!(text.contains("my_first_scenario"), "{text}");
+    // The project's own files are used, not the embedded ones.
+    let report = std::fs::read_to_string(proj.join("graspbed-report/report.json")).unwrap();
+    assert!(
+        report.contains("\"gripper\": \"robots/franka_like\""),
+        "{report}"
+    );
+    // A second init into the same folder refuses to overwrite it.
+    let again = run(&dir, &["init", "proj"]);
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("not empty"));
+}

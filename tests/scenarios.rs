@@ -570,3 +570,116 @@ fn a_trial_that_panics_is_recorded_as_crashed_and_the_run_goes_on() {
         Some(crashed)
     );
 }
+
+/// A progress that counts trials and cancels once `after` are done.
+struct CancelAfter {
+    after: usize,
+    done: std::sync::atomic::AtomicUsize,
+    started: std::sync::Mutex<Vec<(String, usize)>>,
+}
+
+impl graspbed::progress::Progress for CancelAfter {
+    fn start(&self, label: &str, total: usize) {
+        self.started.lock().unwrap().push((label.into(), total));
+    }
+
+    fn advance(&self, n: usize) {
+        self.done.fetch_add(n, std::sync::atomic::Ordering::SeqCst);
+    }
+
+    fn cancelled(&self) -> bool {
+        self.done.load(std::sync::atomic::Ordering::SeqCst) >= self.after
+    }
+}
+
+#[test]
+fn a_cancelled_run_stops_early_and_says_so() {
+    use graspbed::testbed::runner::RunError;
+    let files = vec![repo("scenarios/mug_handle.toml")];
+    let options = RunOptions {
+        trials: Some(40),
+        ..RunOptions::default()
+    };
+    let progress = CancelAfter {
+        after: 3,
+        done: Default::default(),
+        started: Default::default(),
+    };
+    let r = run_scenarios(&files, &options, &progress);
+    assert!(matches!(r, Err(RunError::Cancelled(_))), "not cancelled");
+    let done = progress.done.load(std::sync::atomic::Ordering::SeqCst);
+    // Trials under way when the flag went up finish; no new one starts.
+    assert!((3..40).contains(&done), "{done} trials ran");
+    assert_eq!(
+        progress.started.lock().unwrap().as_slice(),
+        &[("mug_handle".to_string(), 40)]
+    );
+    // A progress that never cancels hears of every trial.
+    let all = CancelAfter {
+        after: usize::MAX,
+        done: Default::default(),
+        started: Default::default(),
+    };
+    let options = RunOptions {
+        trials: Some(4),
+        ..RunOptions::default()
+    };
+    run_scenarios(&files, &options, &all).unwrap();
+    assert_eq!(all.done.load(std::sync::atomic::Ordering::SeqCst), 4);
+}
+
+#[test]
+fn a_scenario_built_in_code_runs_with_a_model_written_in_code() {
+    use graspbed::prelude::*;
+    use std::sync::Arc;
+    struct Everywhere;
+    impl AffordanceModel for Everywhere {
+        fn metadata(&self) -> ModelMetadata {
+            ModelMetadata {
+                name: "everywhere".into(),
+                version: "1".into(),
+            }
+        }
+        fn predict(&self, input: &ModelInput) -> Result<Vec<f32>, ModelError> {
+            Ok(vec![1.0; input.points.len()])
+        }
+    }
+    let scenario = ScenarioBuilder::new(
+        "built_mug",
+        "robots/franka_like",
+        "Which part of the mug should I hold?",
+    )
+    .object(ObjectSpec::new("objects/mug_000"))
+    .camera(CameraSpec {
+        azimuth_deg: 45.0,
+        elevation_deg: 35.0,
+        ..CameraSpec::default()
+    })
+    .trials(3)
+    .seed(5)
+    .build()
+    .unwrap();
+    let assets = ScenarioAssets::load(scenario).unwrap();
+    let cell = Cell::custom(
+        &assets.scenario,
+        policy_by_name("antipodal").unwrap(),
+        Model::Blind(Arc::new(Everywhere)),
+    );
+    let result = run_cell(&assets, &cell, &Silent).unwrap();
+    assert_eq!(result.key.model, "everywhere");
+    assert_eq!(result.key.policy, "antipodal");
+    assert_eq!(result.trials.len(), 3);
+    assert!(
+        result.trials.iter().all(|t| t.executed.is_some()),
+        "no grasp executed"
+    );
+    // Deterministic: the same cell gives the same records.
+    let again = run_cell(&assets, &cell, &Silent).unwrap();
+    let outcomes = |r: &CellResult| -> Vec<_> {
+        r.trials
+            .iter()
+            .map(|t| (t.seed, t.score.held, t.score.task_success))
+            .collect()
+    };
+    assert_eq!(outcomes(&result), outcomes(&again));
+}

@@ -13,12 +13,13 @@ use include_dir::{Dir, DirEntry, include_dir};
 
 use super::AssetError;
 
-// `include_dir!` reads the folders at compile time (the build script makes cargo rebuild
-// when they change); nothing at run time depends on where the crate was built.
-static ROBOTS: Dir<'static> = include_dir!("$CARGO_MANIFEST_DIR/robots");
-static OBJECTS: Dir<'static> = include_dir!("$CARGO_MANIFEST_DIR/objects");
-static SCENARIOS: Dir<'static> = include_dir!("$CARGO_MANIFEST_DIR/scenarios");
-static MODELS: Dir<'static> = include_dir!("$CARGO_MANIFEST_DIR/models");
+// `include_dir!` copies the folders into the binary at compile time, from the source root the
+// build script names (and makes cargo rebuild when they change); nothing at run time depends
+// on where the crate was built.
+static ROBOTS: Dir<'static> = include_dir!("$GRASPBED_EMBED_ROOT/robots");
+static OBJECTS: Dir<'static> = include_dir!("$GRASPBED_EMBED_ROOT/objects");
+static SCENARIOS: Dir<'static> = include_dir!("$GRASPBED_EMBED_ROOT/scenarios");
+static MODELS: Dir<'static> = include_dir!("$GRASPBED_EMBED_ROOT/models");
 
 /// The embedded top-level folders, by name.
 const ROOTS: [(&str, &'static Dir<'static>); 4] = [
