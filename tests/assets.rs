@@ -137,3 +137,154 @@ fn openings_map_to_actuator_targets() {
         "opening grows with the fraction"
     );
 }
+
+/// A GLB of an axis-aligned box (8 corners, 12 triangles) whose mesh sits on a child node
+/// scaled by `scale` under a root node translated by `offset`, with its buffer as the
+/// binary chunk (`glb`) or as a `data:` URI in a `.gltf` JSON file.
+fn box_gltf(half: [f32; 3], offset: [f32; 3], scale: f32, glb: bool) -> Vec<u8> {
+    let corners: Vec<[f32; 3]> = (0..8)
+        .map(|i| {
+            [
+                if i & 1 == 0 { -half[0] } else { half[0] },
+                if i & 2 == 0 { -half[1] } else { half[1] },
+                if i & 4 == 0 { -half[2] } else { half[2] },
+            ]
+        })
+        .collect();
+    let faces: [[u32; 3]; 12] = [
+        [0, 2, 1],
+        [1, 2, 3],
+        [4, 5, 6],
+        [5, 7, 6],
+        [0, 1, 4],
+        [1, 5, 4],
+        [2, 6, 3],
+        [3, 6, 7],
+        [0, 4, 2],
+        [2, 4, 6],
+        [1, 3, 5],
+        [3, 7, 5],
+    ];
+    let mut bin: Vec<u8> = corners
+        .iter()
+        .flatten()
+        .flat_map(|c| c.to_le_bytes())
+        .collect();
+    let positions = bin.len();
+    bin.extend(faces.iter().flatten().flat_map(|i| i.to_le_bytes()));
+    let uri = if glb {
+        String::new()
+    } else {
+        use base64::Engine as _;
+        format!(
+            r#","uri":"data:application/octet-stream;base64,{}""#,
+            base64::engine::general_purpose::STANDARD.encode(&bin)
+        )
+    };
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],
+"nodes":[{{"translation":[{},{},{}],"children":[1]}},{{"mesh":0,"scale":[{scale},{scale},{scale}]}}],
+"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1}}]}}],
+"buffers":[{{"byteLength":{}{uri}}}],
+"bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":{positions}}},{{"buffer":0,"byteOffset":{positions},"byteLength":{}}}],
+"accessors":[{{"bufferView":0,"componentType":5126,"count":8,"type":"VEC3","min":[{},{},{}],"max":[{},{},{}]}},
+{{"bufferView":1,"componentType":5125,"count":36,"type":"SCALAR"}}]}}"#,
+        offset[0],
+        offset[1],
+        offset[2],
+        bin.len(),
+        bin.len() - positions,
+        -half[0],
+        -half[1],
+        -half[2],
+        half[0],
+        half[1],
+        half[2],
+    );
+    if !glb {
+        return json.into_bytes();
+    }
+    let mut json = json.into_bytes();
+    while json.len() % 4 != 0 {
+        json.push(b' ');
+    }
+    while bin.len() % 4 != 0 {
+        bin.push(0);
+    }
+    let mut out = Vec::new();
+    out.extend(b"glTF");
+    out.extend(2u32.to_le_bytes());
+    out.extend(((12 + 8 + json.len() + 8 + bin.len()) as u32).to_le_bytes());
+    out.extend((json.len() as u32).to_le_bytes());
+    out.extend(b"JSON");
+    out.extend(json);
+    out.extend((bin.len() as u32).to_le_bytes());
+    out.extend(b"BIN\0");
+    out.extend(bin);
+    out
+}
+
+#[test]
+fn gltf_and_glb_meshes_read_as_the_same_geometry_as_obj() {
+    let dir = temp_dir("gltf");
+    let (half, offset, scale) = ([0.02, 0.01, 0.03], [0.1, -0.05, 0.2], 2.0);
+    // The same box as OBJ, transformed by hand: scaled by the child node, then translated.
+    let mut obj = String::new();
+    for i in 0..8 {
+        let c = |k: usize, bit: usize| {
+            (if i & bit == 0 { -half[k] } else { half[k] }) * scale + offset[k]
+        };
+        obj.push_str(&format!("v {} {} {}\n", c(0, 1), c(1, 2), c(2, 4)));
+    }
+    for f in [
+        [0, 2, 1],
+        [1, 2, 3],
+        [4, 5, 6],
+        [5, 7, 6],
+        [0, 1, 4],
+        [1, 5, 4],
+        [2, 6, 3],
+        [3, 6, 7],
+        [0, 4, 2],
+        [2, 4, 6],
+        [1, 3, 5],
+        [3, 7, 5],
+    ] {
+        obj.push_str(&format!("f {} {} {}\n", f[0] + 1, f[1] + 1, f[2] + 1));
+    }
+    std::fs::write(dir.join("box.obj"), obj).unwrap();
+    std::fs::write(dir.join("box.glb"), box_gltf(half, offset, scale, true)).unwrap();
+    std::fs::write(dir.join("box.gltf"), box_gltf(half, offset, scale, false)).unwrap();
+    let reference = TriangleMesh::load(&dir.join("box.obj"), [1.0; 3])
+        .unwrap()
+        .mesh;
+    let sorted = |m: &TriangleMesh| {
+        let mut v: Vec<[i64; 3]> = m
+            .vertices
+            .iter()
+            .map(|p| [p.x, p.y, p.z].map(|c| (c * 1e6).round() as i64))
+            .collect();
+        v.sort();
+        v
+    };
+    for name in ["box.glb", "box.gltf"] {
+        let m = TriangleMesh::load(&dir.join(name), [1.0; 3]).unwrap().mesh;
+        assert_eq!(sorted(&m), sorted(&reference), "{name}");
+        assert!(m.stats().watertight, "{name}");
+        assert_eq!(m.triangles.len(), reference.triangles.len(), "{name}");
+    }
+    // Broken files name the file.
+    std::fs::write(dir.join("bad.glb"), b"glTF not really").unwrap();
+    let e = TriangleMesh::load(&dir.join("bad.glb"), [1.0; 3])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("bad.glb") && e.contains("glTF"), "{e}");
+    let mut short = box_gltf(half, offset, scale, false);
+    let text = String::from_utf8(short.clone()).unwrap().replace(
+        "\"buffers\":[{\"byteLength\":240",
+        "\"buffers\":[{\"byteLength\":999",
+    );
+    short = text.into_bytes();
+    std::fs::write(dir.join("short.gltf"), short).unwrap();
+    assert!(TriangleMesh::load(&dir.join("short.gltf"), [1.0; 3]).is_err());
+}

@@ -56,7 +56,7 @@ pub const HUGE_TRIANGLE_COUNT: usize = 200_000;
 
 impl TriangleMesh {
     /// Loads a mesh file, choosing the reader by extension (any case): `.obj`, `.stl`,
-    /// `.dae`, `.ply`. `scale` multiplies each axis. The result is checked: no NaN, no
+    /// `.dae`, `.gltf` / `.glb`, `.ply`. `scale` multiplies each axis. The result is checked: no NaN, no
     /// out-of-range index, at least one triangle.
     pub fn load(path: &Path, scale: [f32; 3]) -> Result<LoadedMesh, AssetError> {
         let ext = path
@@ -82,6 +82,10 @@ impl TriangleMesh {
                     vertex_properties: ply.vertex_properties,
                 }
             }
+            "gltf" | "glb" => LoadedMesh {
+                mesh: super::gltf_reader::read_gltf(path)?,
+                vertex_properties: vec![],
+            },
             "obj" | "stl" | "dae" => LoadedMesh {
                 mesh: load_with_mesh_loader(path)?,
                 vertex_properties: vec![],
@@ -89,7 +93,9 @@ impl TriangleMesh {
             _ => {
                 return Err(AssetError::unsupported(
                     path,
-                    format!("mesh format `.{ext}`: use OBJ, STL, COLLADA (.dae) or PLY"),
+                    format!(
+                        "mesh format `.{ext}`: use OBJ, STL, COLLADA (.dae), glTF (.gltf, .glb) or PLY"
+                    ),
                 ));
             }
         };

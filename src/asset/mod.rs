@@ -6,6 +6,7 @@ pub mod convex;
 pub mod density;
 pub mod embedded;
 pub mod error;
+pub mod gltf_reader;
 pub mod gripper;
 pub mod label;
 pub mod locate;

@@ -379,7 +379,11 @@ fn root_start_tag_end(text: &str) -> Option<usize> {
                     (Some(q), c) if c == q => quote = None,
                     (None, '>') => {
                         let end = at + k;
-                        return Some(if text[..end].ends_with('/') { end - 1 } else { end });
+                        return Some(if text[..end].ends_with('/') {
+                            end - 1
+                        } else {
+                            end
+                        });
                     }
                     _ => {}
                 }
@@ -422,10 +426,19 @@ mod tests {
         assert!(!out.contains("drake") && !out.contains("gazebo"));
         assert!(out.lines().nth(8).unwrap().contains("<link name=\"b\"/>"));
         let doc = roxmltree::Document::parse(&out).unwrap();
-        assert_eq!(doc.root_element().children().filter(|n| n.is_element()).count(), 2);
+        assert_eq!(
+            doc.root_element()
+                .children()
+                .filter(|n| n.is_element())
+                .count(),
+            2
+        );
         // A file without them is untouched.
         let plain = "<robot name=\"h\"><link name=\"a\"/></robot>";
-        assert_eq!(without_undeclared_prefixes(plain).unwrap(), (plain.into(), vec![]));
+        assert_eq!(
+            without_undeclared_prefixes(plain).unwrap(),
+            (plain.into(), vec![])
+        );
         // Undeclared xacro stays, so that xacro is still refused.
         let xacro = "<robot name=\"h\"><xacro:macro name=\"m\"/></robot>";
         let (out, names) = without_undeclared_prefixes(xacro).unwrap();
