@@ -79,7 +79,7 @@ pub fn check(path: &Path) -> Result<CheckReport, AssetError> {
             path,
         )?)));
     }
-    if is("object.toml") || ["obj", "stl", "dae", "ply"].contains(&ext.as_str()) {
+    if is("object.toml") || super::mesh::MESH_EXTENSIONS.contains(&ext.as_str()) {
         return Ok(CheckReport::Object(object_report(&ObjectAsset::load(
             path,
         )?)));

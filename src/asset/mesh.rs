@@ -54,6 +54,9 @@ pub struct MeshStats {
 /// Meshes above this many triangles still load but are slow to decompose and cast.
 pub const HUGE_TRIANGLE_COUNT: usize = 200_000;
 
+/// The mesh file extensions graspbed reads (lower case; any case is accepted).
+pub const MESH_EXTENSIONS: [&str; 6] = ["obj", "stl", "dae", "gltf", "glb", "ply"];
+
 impl TriangleMesh {
     /// Loads a mesh file, choosing the reader by extension (any case): `.obj`, `.stl`,
     /// `.dae`, `.gltf` / `.glb`, `.ply`. `scale` multiplies each axis. The result is checked: no NaN, no
