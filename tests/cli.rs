@@ -293,3 +293,60 @@ fn init_writes_a_starter_project_that_runs() {
     assert!(!again.status.success());
     assert!(String::from_utf8_lossy(&again.stderr).contains("not empty"));
 }
+
+#[test]
+fn an_object_without_labels_or_class_renders_to_npz() {
+    let dir = temp_dir("unlabelled-npz");
+    let out = dir.join("scan.npz");
+    let text = ok(&graspbed(&[
+        "render",
+        "--object",
+        "tests/fixtures/meshes/box_5cm.obj",
+        "--points",
+        "256",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    assert!(text.contains("256 points"), "{text}");
+    let check = "import numpy, sys\n\
+        z = numpy.load(sys.argv[1])\n\
+        assert 'labels' not in z.files, z.files\n\
+        assert int(z['has_labels']) == 0\n\
+        assert str(z['category']) == 'unknown', str(z['category'])\n\
+        assert z['points'].shape == (256, 3) and z['points'].dtype == numpy.float32\n\
+        assert z['normals'].shape == (256, 3)\n\
+        print('ok')\n";
+    let py = Command::new("python3")
+        .args(["-c", check, out.to_str().unwrap()])
+        .output()
+        .expect("python3 runs");
+    assert!(
+        py.status.success(),
+        "{}",
+        String::from_utf8_lossy(&py.stderr)
+    );
+    // A labelled object's sample says so.
+    let labelled = dir.join("mug.npz");
+    ok(&graspbed(&[
+        "render",
+        "--object",
+        "objects/mug_000",
+        "--points",
+        "128",
+        "--out",
+        labelled.to_str().unwrap(),
+    ]));
+    let py = Command::new("python3")
+        .args([
+            "-c",
+            "import numpy, sys; z = numpy.load(sys.argv[1]); assert int(z['has_labels']) == 1 and z['labels'].shape == (128, 18) and str(z['category']) == 'Mug', (z.files, str(z['category']))",
+            labelled.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        py.status.success(),
+        "{}",
+        String::from_utf8_lossy(&py.stderr)
+    );
+}

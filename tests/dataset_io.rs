@@ -95,7 +95,7 @@ fn full_records(shapes: &[Shape]) -> Vec<ShapeRecord<'_>> {
         .iter()
         .map(|s| ShapeRecord {
             shape_id: s.id,
-            category: s.category,
+            category: Some(s.category),
             cloud: &s.full,
         })
         .collect()
@@ -106,7 +106,7 @@ fn partial_records(shapes: &[Shape]) -> Vec<PartialRecord<'_>> {
         .iter()
         .map(|s| PartialRecord {
             shape_id: s.id,
-            category: s.category,
+            category: Some(s.category),
             views: s.views.iter().map(|(v, c)| (v.clone(), c)).collect(),
         })
         .collect()
@@ -115,7 +115,7 @@ fn partial_records(shapes: &[Shape]) -> Vec<PartialRecord<'_>> {
 fn sample(s: &Shape, v: usize) -> NpzSample<'_> {
     NpzSample {
         cloud: &s.views[v].1,
-        category: s.category,
+        category: Some(s.category),
         intrinsics: intrinsics(v),
         camera_pose: camera_pose(v),
     }
@@ -369,7 +369,7 @@ fn errors_name_the_file() {
         &path,
         &[PartialRecord {
             shape_id: "mug_000",
-            category: Category::Mug,
+            category: Some(Category::Mug),
             views: vec![("0".to_string(), &unlabelled)],
         }],
     )
@@ -401,7 +401,7 @@ fn errors_name_the_file() {
         &path,
         &NpzSample {
             cloud: &no_normals,
-            category: Category::Mug,
+            category: Some(Category::Mug),
             intrinsics: intrinsics(0),
             camera_pose: camera_pose(0),
         },

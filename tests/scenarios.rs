@@ -683,3 +683,52 @@ fn a_scenario_built_in_code_runs_with_a_model_written_in_code() {
     };
     assert_eq!(outcomes(&result), outcomes(&again));
 }
+
+#[test]
+fn an_unlabelled_mesh_may_be_a_distractor_but_not_the_target() {
+    use graspbed::prelude::*;
+    let base = || {
+        ScenarioBuilder::new(
+            "mug_and_scan",
+            "robots/franka_like",
+            "Which part of the mug should I hold?",
+        )
+        .camera(CameraSpec {
+            azimuth_deg: 45.0,
+            elevation_deg: 35.0,
+            ..CameraSpec::default()
+        })
+        .trials(2)
+    };
+    let scan = repo("tests/fixtures/meshes/box_5cm.obj");
+    let scenario = base()
+        .object(ObjectSpec::new("objects/mug_000").target())
+        .object(
+            ObjectSpec::new(scan.to_str().unwrap())
+                .x(graspbed::testbed::scenario::Sampled::Fixed(0.15)),
+        )
+        .build()
+        .unwrap();
+    let assets = ScenarioAssets::load(scenario).unwrap();
+    assert!(assets.objects[1].labels.is_none());
+    let cell = Cell::custom(
+        &assets.scenario,
+        policy_by_name("affordance").unwrap(),
+        Model::from_spec("oracle").unwrap(),
+    );
+    let result = run_cell(&assets, &cell, &Silent).unwrap();
+    assert_eq!(result.trials.len(), 2);
+    assert!(
+        result
+            .trials
+            .iter()
+            .all(|t| t.error.is_none() || t.executed.is_none())
+    );
+    // As the target, the same mesh has nothing to score contacts against.
+    let scenario = base()
+        .object(ObjectSpec::new(scan.to_str().unwrap()))
+        .build()
+        .unwrap();
+    let e = ScenarioAssets::load(scenario).err().unwrap().to_string();
+    assert!(e.contains("no affordance labels"), "{e}");
+}

@@ -508,7 +508,7 @@ fn load_instances(options: &GenOptions) -> Result<Vec<Instance>, GenError> {
         };
         if let Some(problem) = problem {
             return Err(GenError::Options(format!(
-                "{}: object `{}` {problem}; a dataset needs classes, labels and unique names",
+                "{}: object `{}` {problem}; a dataset needs classes, labels and unique names (`graspbed annotate` writes a labelled object folder from a mesh)",
                 a.source.display(),
                 a.name
             )));
@@ -642,7 +642,7 @@ pub fn generate(options: &GenOptions, progress: &dyn Progress) -> Result<GenRepo
                 let (normalized, t) = cloud.normalized();
                 let sample = NpzSample {
                     cloud: &normalized,
-                    category: meta.category,
+                    category: Some(meta.category),
                     intrinsics: [[0.0; 3]; 3],
                     camera_pose: camera_matrix(&Pose::IDENTITY),
                 };
@@ -749,7 +749,7 @@ pub fn generate(options: &GenOptions, progress: &dyn Progress) -> Result<GenRepo
                     let (normalized, t) = cloud.normalized();
                     let sample = NpzSample {
                         cloud: &normalized,
-                        category: inst.category,
+                        category: Some(inst.category),
                         intrinsics: camera.intrinsics.matrix(),
                         camera_pose: camera_matrix(&camera.pose),
                     };

@@ -79,14 +79,6 @@ pub enum RenderCommandError {
         /// What failed.
         message: String,
     },
-    /// An NPZ sample names its class, and the object has none.
-    #[error(
-        "object `{object}` has no category: NPZ samples carry the class; add `category` to its object.toml or write .ply"
-    )]
-    MissingCategory {
-        /// The object.
-        object: String,
-    },
     /// The output's extension names no format.
     #[error("{}: unknown output format: use .ply, .npz, .png (heat map) or .depth.png", path.display())]
     UnknownFormat {
@@ -243,14 +235,11 @@ pub fn render_object(
         Format::Npz => {
             let cloud = partial_cloud(&frame, &asset, options.points, options.seed);
             points = cloud.len();
-            let category = asset
-                .category
-                .ok_or_else(|| RenderCommandError::MissingCategory {
-                    object: asset.name.clone(),
-                })?;
+            // An object without labels or class (a scanned mesh) still gives a sample: no
+            // `labels` array, `has_labels = 0`, category `unknown`.
             let sample = crate::sensor::io::npz::NpzSample {
                 cloud: &cloud,
-                category,
+                category: asset.category,
                 intrinsics: frame.camera.intrinsics.matrix(),
                 camera_pose: crate::sensor::camera::camera_matrix(&frame.camera.pose),
             };

@@ -153,7 +153,19 @@ fn check_cloud(
             labels: cloud.labels.len(),
         });
     }
-    if need_normals && cloud.normals.len() != points {
+    if need_normals {
+        check_normals(item, cloud)?;
+    }
+    Ok(())
+}
+
+/// One normal per point.
+fn check_normals(
+    item: impl FnOnce() -> String,
+    cloud: &crate::sensor::PointCloud,
+) -> Result<(), EncodeError> {
+    let points = cloud.points.len();
+    if cloud.normals.len() != points {
         return Err(EncodeError::NormalCount {
             item: item(),
             points,

@@ -34,7 +34,7 @@ use npyz::zip::DateTime;
 use npyz::zip::write::FileOptions;
 use npyz::{DType, TypeStr};
 
-use super::{DatasetIoError, EncodeError, check_cloud, write_encoded};
+use super::{DatasetIoError, EncodeError, check_cloud, check_normals, write_encoded};
 use crate::asset::label::Category;
 use crate::sensor::PointCloud;
 
@@ -158,10 +158,11 @@ impl NpyArray {
 /// One labelled sample for its own `.npz` (see the module docs for the arrays it holds).
 #[derive(Clone, Copy, Debug)]
 pub struct NpzSample<'a> {
-    /// The cloud; it needs one normal and one label row per point.
+    /// The cloud; it needs one normal per point and one label row per point, or no label
+    /// rows at all for an object without labels.
     pub cloud: &'a PointCloud,
-    /// The object's class.
-    pub category: Category,
+    /// The object's class (`None` for an object without one: written as `unknown`).
+    pub category: Option<Category>,
     /// Pinhole matrix `[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]`, row-major, in pixels.
     pub intrinsics: [[f32; 3]; 3],
     /// Camera-to-world transform, row-major, with the OpenCV camera frame (x right, y down,
@@ -172,19 +173,40 @@ pub struct NpzSample<'a> {
 impl NpzSample<'_> {
     /// The sample's arrays in archive order. Append extra arrays (a depth image, a mask) and
     /// pass the list to [`write_array_npz`] to store them alongside.
+    ///
+    /// A cloud without label rows (an object without labels, such as a scanned mesh) is
+    /// written without the `labels` array and with `has_labels = 0`; labelled samples carry
+    /// `has_labels = 1`.
     pub fn to_arrays(&self) -> Result<Vec<(&'static str, NpyArray)>, EncodeError> {
-        check_cloud(|| "sample".to_string(), self.cloud, true)?;
-        Ok(vec![
+        let labelled = !self.cloud.labels.is_empty() || self.cloud.points.is_empty();
+        if labelled {
+            check_cloud(|| "sample".to_string(), self.cloud, true)?;
+        } else {
+            check_normals(|| "sample".to_string(), self.cloud)?;
+        }
+        let mut arrays = vec![
             ("points", NpyArray::from_rows(&self.cloud.points)),
             ("normals", NpyArray::from_rows(&self.cloud.normals)),
-            ("labels", NpyArray::from_rows(&self.cloud.labels)),
+        ];
+        if labelled {
+            arrays.push(("labels", NpyArray::from_rows(&self.cloud.labels)));
+        }
+        arrays.extend([
+            (
+                "has_labels",
+                NpyArray {
+                    shape: vec![],
+                    data: NpyData::U8(vec![u8::from(labelled)]),
+                },
+            ),
             (
                 "category",
-                NpyArray::scalar_str(self.category.benchmark_name()),
+                NpyArray::scalar_str(self.category.map_or("unknown", |c| c.benchmark_name())),
             ),
             ("intrinsics", NpyArray::from_matrix(&self.intrinsics)),
             ("camera_pose", NpyArray::from_matrix(&self.camera_pose)),
-        ])
+        ]);
+        Ok(arrays)
     }
 }
 
