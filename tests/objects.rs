@@ -143,3 +143,127 @@ fn part_densities_are_checked() {
     let e = ObjectAsset::load(&dir).unwrap_err().to_string();
     assert!(e.contains("needs affordance labels"), "{e}");
 }
+
+/// A binary STL of a scanned pot, as scanners and photogrammetry leave them: open at the top,
+/// every triangle with its own three vertices, noise on the wall, some degenerate triangles
+/// (a repeated corner) and some non-manifold fins (a third triangle on an edge); about 200k
+/// triangles.
+fn write_scan_like_stl(path: &std::path::Path) -> usize {
+    use std::f32::consts::TAU;
+    let (r, h, nu, nv, rings) = (0.04f32, 0.08f32, 300usize, 160usize, 150usize);
+    let mut state = 12345u64;
+    let mut noise = || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((state >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 4e-4
+    };
+    let wall: Vec<Vec<[f32; 3]>> = (0..=nv)
+        .map(|v| {
+            (0..nu)
+                .map(|u| {
+                    let a = TAU * u as f32 / nu as f32;
+                    let rr = r * (1.0 + 0.01 * (7.0 * a).sin());
+                    [
+                        rr * a.cos() + noise(),
+                        rr * a.sin() + noise(),
+                        h * v as f32 / nv as f32,
+                    ]
+                })
+                .collect()
+        })
+        .collect();
+    let mut tris: Vec<[[f32; 3]; 3]> = Vec::new();
+    for v in 0..nv {
+        for u in 0..nu {
+            let (a, b) = (wall[v][u], wall[v][(u + 1) % nu]);
+            let (c, d) = (wall[v + 1][(u + 1) % nu], wall[v + 1][u]);
+            tris.push([a, b, c]);
+            tris.push([a, c, d]);
+        }
+    }
+    for ring in 0..rings {
+        let (r0, r1) = (
+            r * ring as f32 / rings as f32,
+            r * (ring + 1) as f32 / rings as f32,
+        );
+        for u in 0..nu {
+            let (a0, a1) = (TAU * u as f32 / nu as f32, TAU * (u + 1) as f32 / nu as f32);
+            let q = |rr: f32, a: f32| [rr * a.cos(), rr * a.sin(), 0.0];
+            tris.push([q(r0, a0), q(r1, a1), q(r1, a0)]);
+            if ring > 0 {
+                tris.push([q(r0, a0), q(r0, a1), q(r1, a1)]);
+            }
+        }
+    }
+    for i in 0..500 {
+        let t = tris[i * 7];
+        tris.push([t[0], t[0], t[1]]);
+        tris.push([t[0], t[1], [t[0][0], t[0][1], t[0][2] + 0.003]]);
+    }
+    let mut bytes = vec![0u8; 80];
+    bytes.extend((tris.len() as u32).to_le_bytes());
+    for t in &tris {
+        bytes.extend([0u8; 12]);
+        for v in t {
+            for c in v {
+                bytes.extend(c.to_le_bytes());
+            }
+        }
+        bytes.extend([0u8; 2]);
+    }
+    std::fs::write(path, bytes).unwrap();
+    tris.len()
+}
+
+#[test]
+fn a_200k_triangle_open_scan_loads_and_a_top_down_grasp_runs_to_an_outcome() {
+    use graspbed::asset::object::ObjectOptions;
+    use graspbed::grasp::{TrialConfig, run_trial};
+    let dir = temp_dir("scan");
+    let stl = dir.join("pot.stl");
+    let n = write_scan_like_stl(&stl);
+    assert!(n >= 185_000, "{n} triangles");
+    let loaded = graspbed::asset::TriangleMesh::load(&stl, [1.0; 3])
+        .unwrap()
+        .mesh;
+    let options = ObjectOptions {
+        cache_dir: Some(dir.join("cache")),
+        ..ObjectOptions::default()
+    };
+    let cold = ObjectAsset::from_mesh("pot", loaded.clone(), &options).unwrap();
+    assert!(!cold.stats.watertight && cold.stats.boundary_edges > 0);
+    assert!(
+        cold.stats.non_manifold_edges > 0,
+        "the fins are non-manifold"
+    );
+    assert!(cold.hull_count >= 1 && cold.mass_properties.mass() > 0.0);
+    // Rendering keeps the exact surface: every scanned triangle is still there (only the
+    // degenerate ones may go).
+    assert!(
+        cold.mesh.triangles.len() >= n - 500,
+        "{}",
+        cold.mesh.triangles.len()
+    );
+    // The decomposition is cached: a second load reads the same hulls.
+    assert!(std::fs::read_dir(dir.join("cache")).unwrap().count() > 0);
+    let warm = ObjectAsset::from_mesh("pot", loaded, &options).unwrap();
+    assert_eq!(warm.hull_count, cold.hull_count);
+    // A top-down pinch of the wall, closing across it.
+    let gripper = common::gripper("franka_like");
+    let object = Arc::new(cold);
+    let pose = object.rest_pose(0.0, 0.0, 0.0);
+    let grasp = common::top_down(0.04, 0.0, 0.07, std::f32::consts::FRAC_PI_2);
+    let outcome = run_trial(
+        &gripper,
+        &[(object, pose)],
+        0,
+        &grasp,
+        &TrialConfig::default(),
+        1,
+    );
+    assert!(
+        outcome.steps > 0 && outcome.lift_m.is_finite(),
+        "{outcome:?}"
+    );
+}
