@@ -11,6 +11,7 @@ pub mod metrics_file;
 pub mod model;
 #[cfg(feature = "onnx")]
 pub mod onnx;
+pub mod vertex_scores;
 pub mod wire;
 
 pub use crate::asset::label::{Affordance, Category};

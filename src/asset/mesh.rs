@@ -116,6 +116,21 @@ impl TriangleMesh {
         Ok(loaded)
     }
 
+    /// Unit normals per vertex: the area-weighted mean of its triangles' normals (zero for a
+    /// vertex no triangle uses).
+    pub fn vertex_normals(&self) -> Vec<Vector> {
+        let mut n = vec![Vector::ZERO; self.vertices.len()];
+        for (i, t) in self.triangles.iter().enumerate() {
+            let [a, b, c] = self.triangle(i);
+            // The cross product's length is twice the area: the weight comes for free.
+            let face = (b - a).cross(c - a);
+            for &v in t {
+                n[v as usize] += face;
+            }
+        }
+        n.into_iter().map(|v| v.normalize_or_zero()).collect()
+    }
+
     /// A closed box centred at the origin with the given half extents.
     pub fn cuboid(half: [f32; 3]) -> TriangleMesh {
         let [x, y, z] = half;

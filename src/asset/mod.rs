@@ -1,6 +1,7 @@
 //! Reading assets from disk: meshes, objects, grippers (URDF) and their labels. Assets are
 //! immutable once loaded and shared by `Arc` across worlds and threads.
 
+pub mod annotate;
 pub mod check;
 pub mod convex;
 pub mod density;

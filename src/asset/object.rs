@@ -114,7 +114,7 @@ impl AffordanceLabels {
     }
 
     /// Reads the label-named vertex properties of a mesh file; `None` when it has none.
-    fn from_vertex_properties(
+    pub fn from_vertex_properties(
         path: &Path,
         vertex_count: usize,
         properties: &[(String, Vec<f32>)],
@@ -522,34 +522,23 @@ fn transfer_point_annotations(
         )
     })?;
     let s = Vector::from(scale);
-    let pts: Vec<Vector> = points
-        .vertices
-        .iter()
-        .map(|p| Vector::from(*p) * s)
-        .collect();
-    if pts.is_empty() {
+    if points.vertices.is_empty() {
         return Err(AssetError::invalid(
             path,
             "vertices",
             "the annotation has no points",
         ));
     }
-    let scores = mesh
-        .vertices
-        .iter()
-        .map(|v| {
-            let nearest = (0..pts.len())
-                .min_by(|&a, &b| {
-                    pts[a]
-                        .distance_squared(*v)
-                        .total_cmp(&pts[b].distance_squared(*v))
-                })
-                .unwrap_or(0);
-            labels.scores[nearest]
-        })
-        .collect();
-    Ok(AffordanceLabels {
+    let cloud = super::annotate::LabelledCloud {
+        points: points
+            .vertices
+            .iter()
+            .map(|p| (Vector::from(*p) * s).to_array())
+            .collect(),
+        scores: labels.scores,
         present: labels.present,
-        scores,
-    })
+        normals: Vec::new(),
+        in_mesh_frame: true,
+    };
+    Ok(super::annotate::transfer_nearest(mesh, &cloud, f32::INFINITY).0)
 }

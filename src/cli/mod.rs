@@ -3,6 +3,7 @@
 //! owns. [`main`] is the whole program: the binary and the Python wheel's console script both
 //! call it, so every installation has the same command.
 
+mod annotate;
 mod assets;
 mod bench;
 mod data;
@@ -83,6 +84,9 @@ pub enum Command {
         #[command(subcommand)]
         command: assets::AssetsCommand,
     },
+    /// Write a labelled object folder from a mesh without labels: labels transferred from a
+    /// labelled cloud of the same shape, painted in simple volumes, or a model's scores.
+    Annotate(annotate::AnnotateArgs),
     /// Write a starter project into DIR: a gripper, an object and a scenario that uses them.
     Init(assets::InitArgs),
     /// Benchmarks.
@@ -148,6 +152,7 @@ pub fn run(cli: Cli, out: &mut String) -> anyhow::Result<()> {
         Command::Objects { command } => data::objects(command, out),
         Command::Assets { command } => assets::assets(command, out),
         Command::Init(a) => assets::init(a, out),
+        Command::Annotate(a) => annotate::annotate(a, out),
         Command::Bench { command } => bench::bench(command, out),
     }
 }

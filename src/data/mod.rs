@@ -5,5 +5,6 @@
 
 pub mod dataset;
 pub mod eval;
+pub mod labelled_cloud;
 pub mod render;
 pub mod train;

@@ -210,6 +210,60 @@ impl NpzSample<'_> {
     }
 }
 
+/// Reads a sample's cloud back from its archive: `points`, `normals` and, when the sample
+/// has them, `labels` (an unlabelled sample, `has_labels = 0`, gives none). The message of
+/// an error says which array is missing or malformed.
+pub fn read_cloud_npz(path: &Path) -> Result<PointCloud, String> {
+    let mut archive = NpzReader::open(path)?;
+    let mut read = |name: &str, width: usize| archive.f32_rows(name, width);
+    let points = read("points", 3)?.ok_or("no array `points`")?;
+    let normals = read("normals", 3)?.ok_or("no array `normals`")?;
+    let labels = read("labels", 18)?.unwrap_or_default();
+    let rows3 = |v: &[f32]| {
+        v.chunks_exact(3)
+            .map(|c| [c[0], c[1], c[2]])
+            .collect::<Vec<_>>()
+    };
+    let cloud = PointCloud {
+        points: rows3(&points),
+        normals: rows3(&normals),
+        labels: labels
+            .chunks_exact(18)
+            .map(|c| c.try_into().unwrap_or([0.0; 18]))
+            .collect(),
+    };
+    if cloud.normals.len() != cloud.points.len()
+        || !(cloud.labels.is_empty() || cloud.labels.len() == cloud.points.len())
+    {
+        return Err("points, normals and labels differ in length".into());
+    }
+    Ok(cloud)
+}
+
+/// An archive opened for reading float arrays by name.
+pub struct NpzReader(npyz::npz::NpzArchive<std::io::BufReader<std::fs::File>>);
+
+impl NpzReader {
+    /// Opens `path`.
+    pub fn open(path: &Path) -> Result<NpzReader, String> {
+        npyz::npz::NpzArchive::open(path)
+            .map(NpzReader)
+            .map_err(|e| e.to_string())
+    }
+
+    /// The float array `name` as a flat list of `width`-wide rows, `None` when absent.
+    pub fn f32_rows(&mut self, name: &str, width: usize) -> Result<Option<Vec<f32>>, String> {
+        let Some(array) = self.0.by_name(name).map_err(|e| e.to_string())? else {
+            return Ok(None);
+        };
+        let values: Vec<f32> = array.into_vec().map_err(|e| format!("`{name}`: {e}"))?;
+        if !values.len().is_multiple_of(width) {
+            return Err(format!("`{name}` is not a [N, {width}] array"));
+        }
+        Ok(Some(values))
+    }
+}
+
 /// Encodes one sample's archive.
 pub fn encode_sample_npz(sample: &NpzSample) -> Result<Vec<u8>, EncodeError> {
     encode_array_npz(&sample.to_arrays()?)
