@@ -22,7 +22,7 @@ static SCENARIOS: Dir<'static> = include_dir!("$GRASPBED_EMBED_ROOT/scenarios");
 static MODELS: Dir<'static> = include_dir!("$GRASPBED_EMBED_ROOT/models");
 
 /// The embedded top-level folders, by name.
-const ROOTS: [(&str, &'static Dir<'static>); 4] = [
+const ROOTS: [(&str, &Dir<'static>); 4] = [
     ("robots", &ROBOTS),
     ("objects", &OBJECTS),
     ("scenarios", &SCENARIOS),
