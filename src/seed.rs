@@ -15,3 +15,16 @@ pub fn derive_seed(seed: u64, path: &[&str]) -> u64 {
     let d = h.finalize();
     u64::from_le_bytes(d[..8].try_into().unwrap_or([0; 8]))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn derived_seeds_depend_on_every_part_of_the_path() {
+        let a = derive_seed(1, &["mug_000", "0", "3"]);
+        assert_eq!(a, derive_seed(1, &["mug_000", "0", "3"]));
+        assert_ne!(a, derive_seed(2, &["mug_000", "0", "3"]));
+        assert_ne!(a, derive_seed(1, &["mug_000", "03"]));
+    }
+}

@@ -104,3 +104,35 @@ impl std::fmt::Display for Shard {
         write!(f, "{}/{}", self.index, self.count)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_parse_from_flags_and_schedulers() {
+        assert_eq!(Shard::parse("1/4"), Ok(Shard { index: 1, count: 4 }));
+        assert!(Shard::parse("4/4").is_err());
+        assert!(Shard::parse("x").is_err());
+        let slurm = |k: &str| match k {
+            "SLURM_ARRAY_TASK_ID" => Some("3".to_string()),
+            "SLURM_ARRAY_TASK_COUNT" => Some("4".to_string()),
+            "SLURM_ARRAY_TASK_MIN" => Some("1".to_string()),
+            _ => None,
+        };
+        assert_eq!(
+            Shard::from_env(slurm),
+            Ok(Some(Shard { index: 2, count: 4 }))
+        );
+        let k8s = |k: &str| match k {
+            "JOB_COMPLETION_INDEX" => Some("0".to_string()),
+            "GRASPBED_SHARDS" => Some("2".to_string()),
+            _ => None,
+        };
+        assert_eq!(Shard::from_env(k8s), Ok(Some(Shard { index: 0, count: 2 })));
+        assert!(
+            Shard::from_env(|k| (k == "JOB_COMPLETION_INDEX").then(|| "0".to_string())).is_err()
+        );
+        assert_eq!(Shard::from_env(|_| None), Ok(None));
+    }
+}
