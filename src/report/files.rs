@@ -1,8 +1,10 @@
 //! The report folder of `graspbed run`: report.json (every trial), summary.md and, on
 //! request, JUnit XML (one test case per judged scenario).
 
-use std::fmt::Write as _;
 use std::path::Path;
+use std::time::Duration;
+
+use quick_junit::{NonSuccessKind, Report, TestCase, TestCaseStatus, TestSuite};
 
 use crate::io::write_atomic;
 use crate::testbed::report::{RunReport, ScenarioReport, failures};
@@ -47,47 +49,44 @@ pub fn write_junit(report: &RunReport, path: &Path) -> Result<(), ReportError> {
     write(path, junit(report).as_bytes())
 }
 
-/// JUnit XML: one test suite, one test case per judged scenario.
+/// JUnit XML: one test suite, one test case per judged scenario (written by quick-junit).
 pub fn junit(report: &RunReport) -> String {
     let judged: Vec<&ScenarioReport> = report.scenarios.iter().filter(|s| s.judged).collect();
-    let failures = judged.iter().filter(|s| !s.passed()).count();
-    let time: f64 = judged
-        .iter()
-        .flat_map(|s| &s.cells)
-        .map(|c| c.summary.mean_trial_ms * c.summary.trials as f64 / 1e3)
-        .sum();
-    let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-    let _ = writeln!(
-        out,
-        "<testsuites tests=\"{}\" failures=\"{failures}\">\n  <testsuite name=\"graspbed\" tests=\"{}\" failures=\"{failures}\" errors=\"0\" time=\"{time:.3}\">",
-        judged.len(),
-        judged.len()
-    );
+    let mut suite = TestSuite::new("graspbed");
+    suite.set_time(seconds(judged.iter().map(|s| scenario_seconds(s)).sum()));
     for s in judged {
-        let t: f64 = s
-            .cells
-            .iter()
-            .map(|c| c.summary.mean_trial_ms * c.summary.trials as f64 / 1e3)
-            .sum();
-        let _ = write!(
-            out,
-            "    <testcase classname=\"graspbed.scenarios\" name=\"{}\" file=\"{}\" time=\"{t:.3}\"",
-            xml(&s.name),
-            xml(&s.file)
-        );
-        if s.passed() {
-            out.push_str("/>\n");
+        let status = if s.passed() {
+            TestCaseStatus::success()
         } else {
-            let _ = writeln!(
-                out,
-                ">\n      <failure message=\"{}\">{}</failure>\n    </testcase>",
-                xml(&s.unmet.join("; ")),
-                xml(&self_summary(s))
-            );
-        }
+            let mut failure = TestCaseStatus::non_success(NonSuccessKind::Failure);
+            failure
+                .set_message(s.unmet.join("; "))
+                .set_description(self_summary(s));
+            failure
+        };
+        let mut case = TestCase::new(s.name.as_str(), status);
+        case.set_classname("graspbed.scenarios")
+            .set_time(seconds(scenario_seconds(s)));
+        case.extra.insert("file".into(), s.file.as_str().into());
+        suite.add_test_case(case);
     }
-    out.push_str("  </testsuite>\n</testsuites>\n");
-    out
+    let mut junit = Report::unnamed();
+    junit.add_test_suite(suite);
+    // Serialising fails only on an I/O error, and a String raises none.
+    junit.to_string().expect("JUnit XML serialises into memory")
+}
+
+/// The time a scenario's trials took, s.
+fn scenario_seconds(s: &ScenarioReport) -> f64 {
+    s.cells
+        .iter()
+        .map(|c| c.summary.mean_trial_ms * c.summary.trials as f64 / 1e3)
+        .sum()
+}
+
+/// `s` seconds as a duration; zero when not a finite, non-negative number of seconds.
+fn seconds(s: f64) -> Duration {
+    Duration::try_from_secs_f64(s).unwrap_or_default()
 }
 
 fn self_summary(s: &ScenarioReport) -> String {
@@ -106,11 +105,4 @@ fn self_summary(s: &ScenarioReport) -> String {
         })
         .collect::<Vec<_>>()
         .join("\n")
-}
-
-fn xml(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
 }
