@@ -5,6 +5,8 @@
 //! The transports only move one JSON request and one JSON answer; everything about what is in
 //! them lives here, so both speak exactly the same protocol.
 
+use base64::engine::general_purpose::{GeneralPurpose, GeneralPurposeConfig, STANDARD};
+use base64::{DecodeError, Engine as _, alphabet};
 use serde::Deserialize;
 use serde_json::{Map, Value, json};
 
@@ -238,68 +240,59 @@ pub fn decode_f32(bytes: &[u8]) -> Result<Vec<f32>, String> {
         .collect())
 }
 
-const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-
 /// Standard base64 (RFC 4648, `+/`, `=` padding), as Python's `base64.b64encode` writes it.
 pub fn encode_base64(bytes: &[u8]) -> String {
-    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
-    for chunk in bytes.chunks(3) {
-        let b = [
-            chunk[0],
-            chunk.get(1).copied().unwrap_or(0),
-            chunk.get(2).copied().unwrap_or(0),
-        ];
-        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
-        for (i, shift) in [18, 12, 6, 0].into_iter().enumerate() {
-            if i <= chunk.len() {
-                out.push(ALPHABET[(n >> shift) as usize & 63] as char);
-            } else {
-                out.push('=');
-            }
-        }
-    }
-    out
+    STANDARD.encode(bytes)
 }
+
+/// The standard alphabet with padding required, decoding like Python's `base64.b64decode`:
+/// bits past the end of the data in the last character are ignored, not an error (the
+/// crate's STANDARD engine refuses them; this protocol always accepted them).
+const DECODER: GeneralPurpose = GeneralPurpose::new(
+    &alphabet::STANDARD,
+    GeneralPurposeConfig::new().with_decode_allow_trailing_bits(true),
+);
 
 /// Decodes standard padded base64; the error names the first thing wrong and where.
 pub fn decode_base64(text: &str) -> Result<Vec<u8>, String> {
-    let bytes = text.as_bytes();
-    if !bytes.len().is_multiple_of(4) {
-        return Err(format!("its length {} is not a multiple of 4", bytes.len()));
+    let len = text.len();
+    if !len.is_multiple_of(4) {
+        return Err(format!("its length {len} is not a multiple of 4"));
     }
-    let mut out = Vec::with_capacity(bytes.len() / 4 * 3);
-    for (q, quad) in bytes.chunks_exact(4).enumerate() {
-        let last = (q + 1) * 4 == bytes.len();
+    // The decoder names the first byte it refuses; the message says what is wrong with its
+    // group of four: `=` padding anywhere but at the end of the text (or more than two),
+    // else a character outside the alphabet.
+    let padding = |group: usize| {
+        let at = group * 4;
+        format!("misplaced `=` padding in characters {at}..{}", at + 4)
+    };
+    let misplaced_padding = |group: usize| {
+        let quad = text
+            .as_bytes()
+            .get(group * 4..group * 4 + 4)
+            .unwrap_or_default();
         let pad = quad.iter().rev().take_while(|&&c| c == b'=').count();
-        if pad > 2 || (pad > 0 && !last) {
-            return Err(format!(
-                "misplaced `=` padding in characters {}..{}",
-                q * 4,
-                q * 4 + 4
-            ));
+        pad > 2 || (pad > 0 && (group + 1) * 4 != len)
+    };
+    DECODER.decode(text).map_err(|e| match e {
+        DecodeError::InvalidByte(offset, _) | DecodeError::InvalidLastSymbol { offset, .. }
+            if misplaced_padding(offset / 4) =>
+        {
+            padding(offset / 4)
         }
-        let mut n = 0u32;
-        for (i, &c) in quad[..4 - pad].iter().enumerate() {
-            let v = match c {
-                b'A'..=b'Z' => c - b'A',
-                b'a'..=b'z' => c - b'a' + 26,
-                b'0'..=b'9' => c - b'0' + 52,
-                b'+' => 62,
-                b'/' => 63,
-                _ => {
-                    return Err(format!(
-                        "character {:?} at offset {} is not in the base64 alphabet",
-                        char::from(c),
-                        q * 4 + i
-                    ));
-                }
-            };
-            n |= u32::from(v) << (18 - 6 * i);
+        DecodeError::InvalidByte(offset, byte)
+        | DecodeError::InvalidLastSymbol {
+            offset,
+            symbol: byte,
+            ..
+        } => format!(
+            "character {:?} at offset {offset} is not in the base64 alphabet",
+            char::from(byte)
+        ),
+        DecodeError::InvalidLength(_) | DecodeError::InvalidPadding => {
+            padding(len.saturating_sub(1) / 4)
         }
-        let decoded = [(n >> 16) as u8, (n >> 8) as u8, n as u8];
-        out.extend_from_slice(&decoded[..3 - pad]);
-    }
-    Ok(out)
+    })
 }
 
 #[cfg(test)]
@@ -330,6 +323,8 @@ mod tests {
         );
         // 1.0f32 is 00 00 80 3f little-endian.
         assert_eq!(encode_f32(&[1.0]), "AACAPw==");
+        // Bits past the end of the data are ignored, as Python's b64decode ignores them.
+        assert_eq!(decode_base64("Zh==").unwrap(), b"f");
     }
 
     #[test]
@@ -342,6 +337,11 @@ mod tests {
         );
         assert!(decode_base64("Zg==Zm9v").unwrap_err().contains("padding"));
         assert!(decode_base64("Z===").unwrap_err().contains("padding"));
+        assert!(
+            decode_base64("Zg=a")
+                .unwrap_err()
+                .contains("'=' at offset 2 is not in the base64 alphabet")
+        );
         assert!(decode_f32(&[0, 0, 128]).unwrap_err().contains("3 bytes"));
     }
 
