@@ -1,4 +1,5 @@
-//! 3D AffordanceNet dataset pickles, written byte by byte (no Python needed).
+//! 3D AffordanceNet dataset pickles, written byte by byte (no Python needed). Our own writer on
+//! purpose: no maintained Rust crate writes NumPy arrays into Python pickles.
 //!
 //! # The format
 //!

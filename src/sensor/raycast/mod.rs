@@ -1,6 +1,9 @@
 //! Fast ray casting for the depth camera: a dedicated two-level structure, much faster than
 //! casting through parry (on one core, a 640×480 frame filled by a 50 k-triangle object:
 //! ≈ 30 Mrays/s against 2.8 for parry's own trimesh cast, 2.1 for rapier's query pipeline).
+//! Our own code rather than a binding to a native ray caster on purpose: it is pure Rust,
+//! bit-reproducible (below) and over 5x as fast as Open3D 0.20's Embree `RaycastingScene` on
+//! this machine (BENCHMARKS.md: 66.6 against 10.7-12.3 Mrays/s on 2 threads).
 //!
 //! - [`MeshBvh`]: one triangle mesh's BVH in its own frame, built once (obvhs' PLOC
 //!   builder with reinsertion and SAH leaf collapse, leaves of at most 4 triangles;
