@@ -21,7 +21,7 @@ static SCENARIOS: Dir<'static> = include_dir!("$CARGO_MANIFEST_DIR/scenarios");
 static MODELS: Dir<'static> = include_dir!("$CARGO_MANIFEST_DIR/models");
 
 /// The embedded top-level folders, by name.
-const ROOTS: [(&str, &'static Dir<'static>); 4] = [
+const ROOTS: [(&str, &Dir<'static>); 4] = [
     ("robots", &ROBOTS),
     ("objects", &OBJECTS),
     ("scenarios", &SCENARIOS),
