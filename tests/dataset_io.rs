@@ -95,7 +95,7 @@ fn full_records(shapes: &[Shape]) -> Vec<ShapeRecord<'_>> {
         .iter()
         .map(|s| ShapeRecord {
             shape_id: s.id,
-            category: Some(s.category),
+            category: s.category,
             cloud: &s.full,
         })
         .collect()
@@ -106,7 +106,7 @@ fn partial_records(shapes: &[Shape]) -> Vec<PartialRecord<'_>> {
         .iter()
         .map(|s| PartialRecord {
             shape_id: s.id,
-            category: Some(s.category),
+            category: s.category,
             views: s.views.iter().map(|(v, c)| (v.clone(), c)).collect(),
         })
         .collect()
@@ -171,6 +171,7 @@ fn sample_npz_spec(file: &str, s: &Shape, v: usize) -> Value {
             { "name": "normals", "dtype": "<f4", "shape": [N, 3], "values": flat3(&c.normals) },
             { "name": "labels", "dtype": "<f4", "shape": [N, 18],
               "values": c.labels.iter().flatten().copied().collect::<Vec<f32>>() },
+            { "name": "has_labels", "dtype": "|u1", "shape": [], "values": [1] },
             { "name": "category", "dtype": format!("<U{}", s.category.benchmark_name().len()),
               "shape": [], "text": s.category.benchmark_name() },
             { "name": "intrinsics", "dtype": "<f4", "shape": [3, 3],
@@ -369,7 +370,7 @@ fn errors_name_the_file() {
         &path,
         &[PartialRecord {
             shape_id: "mug_000",
-            category: Some(Category::Mug),
+            category: Category::Mug,
             views: vec![("0".to_string(), &unlabelled)],
         }],
     )

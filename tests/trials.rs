@@ -344,3 +344,34 @@ fn the_open_hand_approaches_rigidly_then_closes_on_its_joints() {
         }
     }
 }
+
+#[test]
+fn a_hand_in_pybullets_layout_with_undeclared_drake_tags_loads_and_holds() {
+    // tests/fixtures/urdf/pybullet_layout: package://meshes/collision/... with meshes/ beside
+    // the URDF (no [package_roots]) and <drake:collision_filter_group> with no xmlns:drake.
+    let g = Arc::new(
+        graspbed::asset::GripperAsset::load(&repo("tests/fixtures/urdf/pybullet_layout"))
+            .unwrap_or_else(|e| panic!("{e}")),
+    );
+    let warnings = g.warnings.join("\n");
+    assert!(
+        warnings.contains("<drake:collision_filter_group>") && warnings.contains("undeclared"),
+        "{warnings}"
+    );
+    let config = TrialConfig {
+        disturbances: Disturbances::standard(),
+        ..TrialConfig::default()
+    };
+    for (object, z) in [(cube(0.1), 0.025), (cylinder(0.1), 0.045)] {
+        let outcome = trial(&g, &object, &top_down(0.0, 0.0, z, 0.0), &config);
+        assert!(outcome.success, "{}: {outcome:?}", object.name);
+    }
+    // The same hand as franka_like, so the same trial to the bit.
+    let shipped = gripper("franka_like");
+    let object = cylinder(0.1);
+    let grasp = top_down(0.0, 0.0, 0.045, 0.3);
+    assert_eq!(
+        trial(&g, &object, &grasp, &config).closed_positions,
+        trial(&shipped, &object, &grasp, &config).closed_positions
+    );
+}

@@ -401,7 +401,8 @@ impl Compiler<'_> {
             solver_passes: spec.solver_passes.unwrap_or(1),
             opening_table: Vec::new(),
             links,
-            warnings,
+            // What the URDF reader left out comes first: it happened first.
+            warnings: self.doc.warnings.iter().cloned().chain(warnings).collect(),
         };
         tcp::place(self, &placement.link_body, asset)
     }
