@@ -205,10 +205,10 @@ fn box_gltf(half: [f32; 3], offset: [f32; 3], scale: f32, glb: bool) -> Vec<u8> 
         return json.into_bytes();
     }
     let mut json = json.into_bytes();
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let mut out = Vec::new();

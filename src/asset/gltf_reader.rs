@@ -96,7 +96,7 @@ fn add_node(
                 Some(i) => i.into_u32().collect(),
                 None => (0..n).collect(),
             };
-            if indices.len() % 3 != 0 || indices.iter().any(|&i| i >= n) {
+            if !indices.len().is_multiple_of(3) || indices.iter().any(|&i| i >= n) {
                 return Err(AssetError::invalid(
                     path,
                     format!("mesh {}", m.index()),
