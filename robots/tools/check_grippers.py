@@ -34,7 +34,7 @@ import xml.etree.ElementTree as ET
 
 ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 
-# Design rules for the shipped grippers (DESIGN.md conventions + the grasp targets in tests).
+# Design rules for the shipped grippers (ARCHITECTURE.md conventions + the grasp targets in tests).
 MIN_TCP_TO_PALM = 0.045
 OPEN_RANGE = (0.07, 0.09)
 MAX_TIP_BEYOND_TCP = 0.015
