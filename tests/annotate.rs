@@ -55,14 +55,17 @@ fn agreement(a: &ObjectAsset, b: &ObjectAsset) -> f64 {
     same as f64 / la.scores.len() as f64
 }
 
-#[test]
-fn labels_come_back_from_a_full_shape_sample_that_gen_wrote() {
+/// `gen` writes a full-shape sample of the shipped object `name`; its bare mesh is then
+/// annotated from that sample (with `extra` arguments). Returns the original, the result and
+/// what annotate printed.
+fn annotate_from_its_full_shape(name: &str, extra: &[&str]) -> (ObjectAsset, ObjectAsset, String) {
     let dir = temp_dir("annotate-cloud");
     let data = dir.join("data");
+    let objects = format!("objects/{name}");
     graspbed(&[
         "gen",
         "--objects",
-        "objects/mug_000",
+        &objects,
         "--out",
         data.to_str().unwrap(),
         "--views",
@@ -76,26 +79,39 @@ fn labels_come_back_from_a_full_shape_sample_that_gen_wrote() {
     ]);
     let full = std::fs::read_dir(data.join("samples"))
         .unwrap()
-        .flat_map(|part| std::fs::read_dir(part.unwrap().path().join("mug_000")).unwrap())
+        .flat_map(|part| std::fs::read_dir(part.unwrap().path().join(name)).unwrap())
         .map(|e| e.unwrap().path())
         .find(|p| p.file_name().is_some_and(|n| n == "full.npz"))
         .expect("gen wrote the full shape");
-    let original = ObjectAsset::load(&repo("objects/mug_000")).unwrap();
-    let bare = dir.join("mug_bare.ply");
+    let original = ObjectAsset::load(&repo(&objects)).unwrap();
+    let bare = dir.join("bare.ply");
     bare_mesh(&original, &bare);
     let out = dir.join("annotated");
-    let said = graspbed(&[
+    let mut args = vec![
         "annotate",
         bare.to_str().unwrap(),
         "--from-cloud",
         full.to_str().unwrap(),
-        "--category",
-        "mug",
         "--out",
         out.to_str().unwrap(),
-    ]);
-    assert!(said.contains("covered"), "{said}");
+    ];
+    args.extend(extra);
+    let said = graspbed(&args);
     let annotated = ObjectAsset::load(&out).unwrap();
+    for l in &annotated.labels.as_ref().unwrap().present {
+        assert!(
+            out.join(format!("heat_{}.png", l.name())).is_file(),
+            "no heat map for {l}"
+        );
+    }
+    (original, annotated, said)
+}
+
+#[test]
+fn labels_come_back_from_a_full_shape_sample_that_gen_wrote() {
+    let (original, annotated, said) =
+        annotate_from_its_full_shape("mug_000", &["--category", "mug"]);
+    assert!(said.contains("covered"), "{said}");
     assert_eq!(annotated.category, original.category);
     let a = agreement(&original, &annotated);
     assert!(
@@ -103,12 +119,6 @@ fn labels_come_back_from_a_full_shape_sample_that_gen_wrote() {
         "{:.1} % of the vertices kept their labels",
         100.0 * a
     );
-    for l in &annotated.labels.as_ref().unwrap().present {
-        assert!(
-            out.join(format!("heat_{}.png", l.name())).is_file(),
-            "no heat map for {l}"
-        );
-    }
 }
 
 #[test]
@@ -248,46 +258,8 @@ fn labels_transfer_on_objects_held_out_of_the_tuning() {
     let mut kept: Vec<(f64, &str)> = HELD_OUT
         .iter()
         .map(|name| {
-            let dir = temp_dir("annotate-held-out");
-            let data = dir.join("data");
-            let objects = format!("objects/{name}");
-            graspbed(&[
-                "gen",
-                "--objects",
-                &objects,
-                "--out",
-                data.to_str().unwrap(),
-                "--views",
-                "1",
-                "--poses",
-                "1",
-                "--width",
-                "64",
-                "--height",
-                "48",
-            ]);
-            let full = std::fs::read_dir(data.join("samples"))
-                .unwrap()
-                .flat_map(|part| std::fs::read_dir(part.unwrap().path().join(name)).unwrap())
-                .map(|e| e.unwrap().path())
-                .find(|p| p.file_name().is_some_and(|n| n == "full.npz"))
-                .unwrap();
-            let original = ObjectAsset::load(&repo(&objects)).unwrap();
-            let bare = dir.join("bare.ply");
-            bare_mesh(&original, &bare);
-            let out = dir.join("annotated");
-            graspbed(&[
-                "annotate",
-                bare.to_str().unwrap(),
-                "--from-cloud",
-                full.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-            ]);
-            (
-                agreement(&original, &ObjectAsset::load(&out).unwrap()),
-                *name,
-            )
+            let (original, annotated, _) = annotate_from_its_full_shape(name, &[]);
+            (agreement(&original, &annotated), *name)
         })
         .collect();
     kept.sort_by(|a, b| a.0.total_cmp(&b.0));

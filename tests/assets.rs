@@ -138,6 +138,22 @@ fn openings_map_to_actuator_targets() {
     );
 }
 
+/// The 12 outward triangles of a box whose 8 corners are numbered by the bits x, y, z.
+const BOX_FACES: [[u32; 3]; 12] = [
+    [0, 2, 1],
+    [1, 2, 3],
+    [4, 5, 6],
+    [5, 7, 6],
+    [0, 1, 4],
+    [1, 5, 4],
+    [2, 6, 3],
+    [3, 6, 7],
+    [0, 4, 2],
+    [2, 4, 6],
+    [1, 3, 5],
+    [3, 7, 5],
+];
+
 /// A GLB of an axis-aligned box (8 corners, 12 triangles) whose mesh sits on a child node
 /// scaled by `scale` under a root node translated by `offset`, with its buffer as the
 /// binary chunk (`glb`) or as a `data:` URI in a `.gltf` JSON file.
@@ -151,20 +167,7 @@ fn box_gltf(half: [f32; 3], offset: [f32; 3], scale: f32, glb: bool) -> Vec<u8> 
             ]
         })
         .collect();
-    let faces: [[u32; 3]; 12] = [
-        [0, 2, 1],
-        [1, 2, 3],
-        [4, 5, 6],
-        [5, 7, 6],
-        [0, 1, 4],
-        [1, 5, 4],
-        [2, 6, 3],
-        [3, 6, 7],
-        [0, 4, 2],
-        [2, 4, 6],
-        [1, 3, 5],
-        [3, 7, 5],
-    ];
+    let faces = BOX_FACES;
     let mut bin: Vec<u8> = corners
         .iter()
         .flatten()
@@ -236,20 +239,7 @@ fn gltf_and_glb_meshes_read_as_the_same_geometry_as_obj() {
         };
         obj.push_str(&format!("v {} {} {}\n", c(0, 1), c(1, 2), c(2, 4)));
     }
-    for f in [
-        [0, 2, 1],
-        [1, 2, 3],
-        [4, 5, 6],
-        [5, 7, 6],
-        [0, 1, 4],
-        [1, 5, 4],
-        [2, 6, 3],
-        [3, 6, 7],
-        [0, 4, 2],
-        [2, 4, 6],
-        [1, 3, 5],
-        [3, 7, 5],
-    ] {
+    for f in BOX_FACES {
         obj.push_str(&format!("f {} {} {}\n", f[0] + 1, f[1] + 1, f[2] + 1));
     }
     std::fs::write(dir.join("box.obj"), obj).unwrap();

@@ -1,7 +1,7 @@
 //! A model's scores painted on a mesh's vertices: the starting point `graspbed annotate
 //! --from-model` writes for a mesh without labels.
 
-use crate::asset::annotate::{LabelledCloud, transfer_nearest};
+use crate::asset::annotate::{ANNOTATE_BLEND, LabelledCloud, transfer_nearest};
 use crate::asset::label::template_question;
 use crate::asset::object::AffordanceLabels;
 use crate::asset::{Category, ObjectAsset};
@@ -49,5 +49,5 @@ pub fn score_vertices(
         normals: cloud.normals,
         in_mesh_frame: true,
     };
-    Ok(transfer_nearest(&object.mesh, &sampled, f32::INFINITY).0)
+    Ok(transfer_nearest(&object.mesh, &sampled, f32::INFINITY, ANNOTATE_BLEND).0)
 }

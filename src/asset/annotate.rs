@@ -35,6 +35,41 @@ pub struct LabelledCloud {
     pub in_mesh_frame: bool,
 }
 
+impl LabelledCloud {
+    /// A PLY of points with one float property per label name (a 3D AffordanceNet cloud
+    /// exported to PLY, `annotations = "points.ply"` of an object.toml), as stored: not
+    /// aligned, no normals.
+    pub fn from_ply(path: &Path) -> Result<LabelledCloud, AssetError> {
+        let ply = super::ply::read_ply(path).map_err(|e| AssetError::parse(path, e.to_string()))?;
+        let labels = AffordanceLabels::from_vertex_properties(
+            path,
+            ply.vertices.len(),
+            &ply.vertex_properties,
+        )?
+        .ok_or_else(|| {
+            AssetError::invalid(
+                path,
+                "vertex properties",
+                "no property is named after an affordance label",
+            )
+        })?;
+        if ply.vertices.is_empty() {
+            return Err(AssetError::invalid(
+                path,
+                "vertices",
+                "the cloud has no points",
+            ));
+        }
+        Ok(LabelledCloud {
+            points: ply.vertices,
+            scores: labels.scores,
+            present: labels.present,
+            normals: Vec::new(),
+            in_mesh_frame: false,
+        })
+    }
+}
+
 /// What a transfer did.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Coverage {
@@ -93,18 +128,22 @@ impl NearestPoints {
 
 /// Candidates a vertex considers for a point on its own side of the surface.
 const SAME_SIDE_CANDIDATES: usize = 8;
-/// Same-side points whose scores a vertex blends.
-const BLEND: usize = 3;
+/// Same-side points whose scores `graspbed annotate` blends per vertex: a vertex between
+/// two points of different labels takes the nearer one's more. Chosen on six objects
+/// (tests/annotate.rs reports it on twelve others).
+pub const ANNOTATE_BLEND: usize = 3;
 
 /// Each vertex of `mesh` takes the scores of its nearest cloud point when that lies within
 /// `cutoff` (metres, in the mesh frame; `f32::INFINITY` for none); vertices farther away
-/// score 0. When the cloud has normals, a vertex takes the nearest of its nearest points that
-/// faces its own way: a thin wall's inside (a bag's `contain`) does not take the labels of
-/// its outside.
+/// score 0. When the cloud has normals, only points that face the vertex's own way count: a
+/// thin wall's inside (a bag's `contain`) does not take the labels of its outside. With
+/// `blend` > 1 the scores of that many nearest points are averaged by inverse distance
+/// (1: the nearest point's scores as they are).
 pub fn transfer_nearest(
     mesh: &TriangleMesh,
     cloud: &LabelledCloud,
     cutoff: f32,
+    blend: usize,
 ) -> (AffordanceLabels, Coverage) {
     let index = NearestPoints::new(&cloud.points);
     let normals = (cloud.normals.len() == cloud.points.len()).then(|| mesh.vertex_normals());
@@ -130,7 +169,7 @@ pub fn transfer_nearest(
             if same.is_empty() {
                 same.push(near[0]);
             }
-            same.truncate(BLEND);
+            same.truncate(blend.max(1));
             let d2 = same[0].1;
             let weight = |d2: f32| 1.0 / (d2.sqrt() + 1e-6);
             let total: f32 = same.iter().map(|&(_, d)| weight(d)).sum();

@@ -14,7 +14,6 @@ use super::density::PartDensity;
 use super::error::{AssetError, read_toml};
 use super::label::{Affordance, Category};
 use super::mesh::{MeshStats, TriangleMesh};
-use super::ply;
 
 /// The default density when an object.toml gives neither `mass` nor `density`, kg/m³
 /// (a light plastic or wood; real objects range from ~100 to ~8000).
@@ -508,37 +507,10 @@ fn transfer_point_annotations(
     mesh: &TriangleMesh,
     scale: [f32; 3],
 ) -> Result<AffordanceLabels, AssetError> {
-    let points = ply::read_ply(path).map_err(|e| AssetError::parse(path, e.to_string()))?;
-    let labels = AffordanceLabels::from_vertex_properties(
-        path,
-        points.vertices.len(),
-        &points.vertex_properties,
-    )?
-    .ok_or_else(|| {
-        AssetError::invalid(
-            path,
-            "vertex properties",
-            "no property is named after an affordance label",
-        )
-    })?;
+    let mut cloud = super::annotate::LabelledCloud::from_ply(path)?;
     let s = Vector::from(scale);
-    if points.vertices.is_empty() {
-        return Err(AssetError::invalid(
-            path,
-            "vertices",
-            "the annotation has no points",
-        ));
+    for p in &mut cloud.points {
+        *p = (Vector::from(*p) * s).to_array();
     }
-    let cloud = super::annotate::LabelledCloud {
-        points: points
-            .vertices
-            .iter()
-            .map(|p| (Vector::from(*p) * s).to_array())
-            .collect(),
-        scores: labels.scores,
-        present: labels.present,
-        normals: Vec::new(),
-        in_mesh_frame: true,
-    };
-    Ok(super::annotate::transfer_nearest(mesh, &cloud, f32::INFINITY).0)
+    Ok(super::annotate::transfer_nearest(mesh, &cloud, f32::INFINITY, 1).0)
 }

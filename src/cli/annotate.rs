@@ -96,8 +96,12 @@ pub fn annotate(a: AnnotateArgs, out: &mut String) -> anyhow::Result<()> {
             }
         };
         let cutoff = a.cutoff * lo.distance(hi);
-        let (transferred, coverage) =
-            crate::asset::annotate::transfer_nearest(mesh, &aligned, cutoff);
+        let (transferred, coverage) = crate::asset::annotate::transfer_nearest(
+            mesh,
+            &aligned,
+            cutoff,
+            crate::asset::annotate::ANNOTATE_BLEND,
+        );
         line(
             out,
             format!(

@@ -8,7 +8,6 @@ use std::path::Path;
 use rapier3d::math::Vector;
 
 use crate::asset::annotate::{LabelledCloud, NearestPoints};
-use crate::asset::object::AffordanceLabels;
 use crate::asset::{Affordance, AssetError, ObjectAsset};
 
 /// Reads a labelled cloud by its extension: `.npz` (a graspbed sample: `points` and
@@ -96,29 +95,7 @@ pub fn read(path: &Path, shape_id: Option<&str>) -> Result<LabelledCloud, AssetE
                 in_mesh_frame,
             })
         }
-        "ply" => {
-            let ply = crate::asset::ply::read_ply(path)
-                .map_err(|e| AssetError::parse(path, e.to_string()))?;
-            let labels = AffordanceLabels::from_vertex_properties(
-                path,
-                ply.vertices.len(),
-                &ply.vertex_properties,
-            )?
-            .ok_or_else(|| {
-                AssetError::invalid(
-                    path,
-                    "vertex properties",
-                    "no property is named after an affordance label",
-                )
-            })?;
-            Ok(LabelledCloud {
-                points: ply.vertices,
-                scores: labels.scores,
-                present: labels.present,
-                normals: Vec::new(),
-                in_mesh_frame: false,
-            })
-        }
+        "ply" => LabelledCloud::from_ply(path),
         "pkl" => Err(AssetError::unsupported(
             path,
             "3D AffordanceNet pickles are not read yet: export the entry's points and labels to \
