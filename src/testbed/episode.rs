@@ -168,6 +168,29 @@ pub struct TrialRecord {
     pub timings: Timings,
 }
 
+impl TrialRecord {
+    /// The record of a trial that ended before the physics (no view, no model answer, no
+    /// grasp, a panic): its cause and message.
+    fn unexecuted(
+        trial: usize,
+        seed: u64,
+        failure: TaskFailure,
+        error: String,
+        observed_points: usize,
+        timings: Timings,
+    ) -> TrialRecord {
+        TrialRecord {
+            trial,
+            seed,
+            observed_points,
+            executed: None,
+            score: score_unexecuted(failure),
+            error: Some(error),
+            timings,
+        }
+    }
+}
+
 /// A trial's view, kept for pictures.
 pub struct Capture {
     /// The first camera's frame, whole and noise-free.
@@ -218,18 +241,17 @@ pub fn run_episode(
     let start = Instant::now();
     crate::panic::catch(|| episode(assets, policy, model, index, capture)).unwrap_or_else(
         |message| {
-            let record = TrialRecord {
-                trial: index,
-                seed: trial_seed(&assets.scenario, index),
-                observed_points: 0,
-                executed: None,
-                score: score_unexecuted(TaskFailure::Crashed),
-                error: Some(format!("the trial panicked: {message}")),
-                timings: Timings {
+            let record = TrialRecord::unexecuted(
+                index,
+                trial_seed(&assets.scenario, index),
+                TaskFailure::Crashed,
+                format!("the trial panicked: {message}"),
+                0,
+                Timings {
                     total_ms: start.elapsed().as_secs_f64() * 1e3,
                     ..Timings::default()
                 },
-            };
+            );
             (record, None)
         },
     )
@@ -247,17 +269,12 @@ fn episode(
     let seed = trial_seed(s, index);
     let mut timings = Timings::default();
     let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
-    let unexecuted = |failure, error: String, observed, timings: Timings| TrialRecord {
-        trial: index,
-        seed,
-        observed_points: observed,
-        executed: None,
-        score: score_unexecuted(failure),
-        error: Some(error),
-        timings: Timings {
+    let unexecuted = |failure, error: String, observed, timings: Timings| {
+        let timings = Timings {
             total_ms: ms(start),
             ..timings
-        },
+        };
+        TrialRecord::unexecuted(index, seed, failure, error, observed, timings)
     };
 
     let t = Instant::now();
