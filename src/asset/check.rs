@@ -41,6 +41,11 @@ pub struct GripperReport {
     pub finger_links: Vec<String>,
     /// Opening range, m.
     pub opening_m: [f32; 2],
+    /// Bodies the solver integrates heavier than they are (see gripper.toml's
+    /// `min_solver_mass`).
+    pub solver_masses: Vec<String>,
+    /// Kinematic loops graspbed closes: the two links, the meeting point and its residual.
+    pub loops: Vec<String>,
     /// Warnings.
     pub warnings: Vec<String>,
 }
@@ -154,6 +159,34 @@ fn gripper_report(g: &GripperAsset) -> GripperReport {
         joints,
         finger_links,
         opening_m: [g.opening_table[0], g.max_opening()],
+        solver_masses: g
+            .bodies
+            .iter()
+            .filter(|b| b.gravity_scale < 1.0)
+            .map(|b| {
+                format!(
+                    "{}: {:.4} kg for the solver (true {:.4} kg, weight kept true)",
+                    b.links[0],
+                    b.solver_mass.mass(),
+                    b.mass_properties.mass()
+                )
+            })
+            .collect(),
+        loops: g
+            .loops
+            .iter()
+            .map(|l| {
+                let [a, b] = l.bodies.map(|i| g.bodies[i].links[0].as_str());
+                let p = l.anchors[0];
+                format!(
+                    "{a} <-> {b}, ball joint at ({:.4}, {:.4}, {:.4}) in {a}, residual {:.2} mm over the stroke",
+                    p.x,
+                    p.y,
+                    p.z,
+                    l.residual * 1e3
+                )
+            })
+            .collect(),
         warnings: g.warnings.clone(),
     }
 }
@@ -215,6 +248,12 @@ impl CheckReport {
                     "  opening: {:.4} .. {:.4} m",
                     g.opening_m[0], g.opening_m[1]
                 );
+                for m in &g.solver_masses {
+                    let _ = writeln!(s, "  solver mass: {m}");
+                }
+                for l in &g.loops {
+                    let _ = writeln!(s, "  loop closed: {l}");
+                }
                 for w in &g.warnings {
                     let _ = writeln!(s, "  warning: {w}");
                 }

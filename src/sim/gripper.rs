@@ -62,6 +62,10 @@ enum Role {
     },
     /// Neither actuated nor mimic: held at zero.
     Passive,
+    /// The cut-off bar of a closed loop (see [`LoopClosure`](crate::asset::gripper::LoopClosure)):
+    /// no motor, moved by the loop. It carries part of the squeeze, as the real linkage's
+    /// second bar does.
+    Free,
 }
 
 /// A gripper spawned in a rapier world.
@@ -128,7 +132,9 @@ impl GripperInstance {
             let builder = if body.joint.is_none() {
                 RigidBodyBuilder::kinematic_position_based()
             } else {
-                RigidBodyBuilder::dynamic().additional_mass_properties(body.mass_properties)
+                RigidBodyBuilder::dynamic()
+                    .additional_mass_properties(body.solver_mass)
+                    .gravity_scale(body.gravity_scale)
             };
             let handle = physics.insert_body(builder.pose(pose).can_sleep(false));
             let mut handles = Vec::with_capacity(body.colliders.len());
@@ -174,6 +180,15 @@ impl GripperInstance {
             bodies.push(handle);
             joints.push(joint);
             colliders.push(handles);
+        }
+        // Each closed loop: a ball joint where its two bars meet (see `asset::gripper::loops`).
+        for l in &asset.loops {
+            let ball = GenericJointBuilder::new(JointAxesMask::LIN_AXES)
+                .local_anchor1(l.anchors[0])
+                .local_anchor2(l.anchors[1])
+                .contacts_enabled(false)
+                .build();
+            physics.insert_impulse_joint(bodies[l.bodies[0]], bodies[l.bodies[1]], ball);
         }
         let n = bodies.len();
         let q_open = asset.joint_positions(&asset.targets_at(1.0));
@@ -366,6 +381,7 @@ impl GripperInstance {
                         effort,
                     )
                 }
+                (Role::Free, _) => (0.0, 0.0, 0.0, 0.0),
                 (Role::Passive, _) => {
                     let (k, d) = position_gains(inertia, POSITION_BANDWIDTH_HZ);
                     (j.clamp(0.0), k, d, effort)
@@ -483,11 +499,19 @@ fn roles(asset: &GripperAsset) -> Vec<Role> {
         Some(Drive::Actuator(a)) | Some(Drive::Mimic { actuator: a, .. }) => Some(a),
         _ => None,
     };
+    // The cut-off bar of a closed loop is moved by the loop alone. The finger it joins keeps
+    // its rigid lock: freed too, the pad's orientation would rest on the loop's convergence
+    // (measured on linkage_2f, mug_handle with the oracle over 40 trials at 4 solver passes:
+    // task success 0.88 with the lock, 0.82 with the finger freed, 0.72 with no loop).
+    let looped = |b: usize| asset.loops.iter().any(|l| l.bodies[0] == b);
     (0..n)
         .map(|b| {
             let Some(j) = &asset.bodies[b].joint else {
                 return Role::Base;
             };
+            if looped(b) {
+                return Role::Free;
+            }
             match j.drive {
                 Drive::Passive => Role::Passive,
                 Drive::Actuator(_) => Role::Finger,
@@ -553,7 +577,7 @@ fn joint_effort(asset: &GripperAsset, body: &crate::asset::gripper::GripperBody)
 
 /// Mass (prismatic) or a representative moment of inertia (revolute) of a joint's child.
 fn effective_inertia(body: &crate::asset::gripper::GripperBody, kind: JointKind) -> f32 {
-    let props = &body.mass_properties;
+    let props = &body.solver_mass;
     match kind {
         JointKind::Prismatic => props.mass(),
         // The child swings about the joint: its inertia there is dominated by m·r², with r

@@ -137,6 +137,8 @@ fn empty_body(link: &str, joint: Option<BodyJoint>) -> GripperBody {
             MIN_LINK_MASS,
             Vector::splat(MIN_LINK_MASS * 1e-4),
         ),
+        solver_mass: MassProperties::default(),
+        gravity_scale: 1.0,
         joint,
         is_finger: false,
         side: None,

@@ -11,7 +11,7 @@ use rapier3d::math::{Matrix, Pose, Rotation, Vector};
 use super::bodies::Placement;
 use super::tree::Tree;
 use super::{
-    Compiler, GripperBody, JointKind, LINK_DENSITY, LinkSummary, MAX_GYRATION_RADIUS,
+    Compiler, DEFAULT_MIN_SOLVER_MASS, GripperBody, JointKind, LINK_DENSITY, LinkSummary, MAX_GYRATION_RADIUS,
     MIN_GYRATION_RADIUS, MIN_LINK_MASS, urdf_pose,
 };
 use crate::asset::error::AssetError;
@@ -120,6 +120,17 @@ pub(super) fn colliders_and_mass(
             j.frame_in_child *= shift;
             j.frame_in_parent *= shift;
         }
+    }
+    let floor = spec.min_solver_mass.unwrap_or(DEFAULT_MIN_SOLVER_MASS);
+    if !(floor.is_finite() && (0.0..=100.0).contains(&floor)) {
+        return Err(c.toml_error("min_solver_mass", "must be a mass in [0, 100] kg"));
+    }
+    for body in &mut bodies {
+        (body.solver_mass, body.gravity_scale) = if body.joint.is_some() {
+            solver_mass(body, floor)
+        } else {
+            (body.mass_properties, 1.0)
+        };
     }
     if bodies[0].is_finger {
         warnings.push("a finger link is merged into the base body; its contacts still count as finger contacts".into());
@@ -319,6 +330,73 @@ fn inertia_is_plausible(m: &Matrix, mass: f32) -> bool {
         && e[0] + e[1] >= e[2] * 0.999
         && e[1] + e[2] >= e[0] * 0.999
         && e[0] + e[2] >= e[1] * 0.999
+}
+
+/// The mass properties the solver integrates a moving body with, and the gravity scale that
+/// keeps its weight true: the link made uniformly denser (mass and inertia scaled by one
+/// factor) until no point of its colliders responds to a push like less than `floor` kg,
+/// i.e. until the smallest effective mass over the corners of its collider boxes,
+/// `1 / max_n nᵀ (I/m + [r]ₓᵀ I⁻¹ [r]ₓ) n` for the corner at `r` from the centre of mass, is
+/// `floor`. Links that already meet it are left as they are.
+///
+/// Why: rapier's contacts and joints are soft in proportion to the masses they join. A 15 g
+/// finger whose pad sits 45 mm from its centre of mass, with the tiny inertia its URDF gives,
+/// weighs ~1 g at the pad once rotation counts; squeezed against a 100 g object it sinks
+/// millimetres into it and lets go (measured: ManiSkill's Franka gripper on a 5 cm
+/// cylinder). The extra mass and inertia are invisible to a finger's motion except along its
+/// joint, as the reflected inertia of its drive (what MuJoCo calls armature): every other
+/// direction is held by the joint to the hand, which moves kinematically.
+pub(super) fn solver_mass(body: &GripperBody, floor: f32) -> (MassProperties, f32) {
+    let true_props = body.mass_properties;
+    let true_mass = true_props.mass();
+    let weakest = weakest_point_mass(body);
+    if !(true_mass > 0.0 && weakest > 0.0 && weakest < floor) {
+        return (true_props, 1.0);
+    }
+    let scale = floor / weakest;
+    let mut props = true_props;
+    props.set_mass(true_mass * scale, true);
+    (props, 1.0 / scale)
+}
+
+/// The smallest effective mass, kg, of a body at the corners of its collider boxes: what a
+/// unit impulse in the worst direction at the worst corner sees (0 without colliders).
+pub(super) fn weakest_point_mass(body: &GripperBody) -> f32 {
+    let props = &body.mass_properties;
+    let inv_inertia = props.inv_principal_inertia;
+    let to_principal = props.principal_inertia_local_frame.inverse();
+    let com = props.local_com;
+    let inv_mass = props.inv_mass as f64;
+    body.colliders
+        .iter()
+        .flat_map(|(pose, shape)| {
+            let aabb = shape.compute_aabb(pose);
+            (0..8).map(move |k| {
+                Vector::new(
+                    if k & 1 == 0 { aabb.mins.x } else { aabb.maxs.x },
+                    if k & 2 == 0 { aabb.mins.y } else { aabb.maxs.y },
+                    if k & 4 == 0 { aabb.mins.z } else { aabb.maxs.z },
+                )
+            })
+        })
+        .map(|corner| {
+            let r = to_principal * (corner - com);
+            let cross = nalgebra::Matrix3::<f64>::new(
+                0.0, -r.z as f64, r.y as f64, //
+                r.z as f64, 0.0, -r.x as f64, //
+                -r.y as f64, r.x as f64, 0.0,
+            );
+            let inv_i = nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(
+                inv_inertia.x as f64,
+                inv_inertia.y as f64,
+                inv_inertia.z as f64,
+            ));
+            let response = nalgebra::Matrix3::identity() * inv_mass + cross.transpose() * inv_i * cross;
+            let largest = response.symmetric_eigenvalues().max();
+            (1.0 / largest) as f32
+        })
+        .fold(f32::INFINITY, f32::min)
+        .min(if body.colliders.is_empty() { 0.0 } else { f32::INFINITY })
 }
 
 /// Raises tiny principal inertias to `mass * MIN_GYRATION_RADIUS²`.

@@ -13,6 +13,7 @@
 
 mod actuators;
 mod bodies;
+mod loops;
 mod mass;
 mod tcp;
 mod tree;
@@ -28,6 +29,7 @@ use serde::Deserialize;
 use super::error::{AssetError, read_toml};
 use super::pose::rotation_from_rpy;
 use super::urdf::UrdfDocument;
+pub use loops::LoopClosure;
 
 /// Mass given to a moving link whose URDF declares no `<inertial>` and whose collision
 /// volume is too small to derive one: 10 g, a light finger.
@@ -41,6 +43,13 @@ pub const MIN_GYRATION_RADIUS: f32 = 0.005;
 /// ... and at most `mass * MAX_GYRATION_RADIUS²` (1 m): a larger one on a hand-sized link is
 /// a typo (units in g·mm², say) and is replaced by the collision shape's inertia.
 pub const MAX_GYRATION_RADIUS: f32 = 1.0;
+/// Default of gripper.toml's `min_solver_mass`, kg: the least effective mass any collider
+/// point of a moving link may have in the solver (see `mass::solver_mass`); lighter links are
+/// made uniformly denser for the solver, keeping their true weight. 4 g sits below the
+/// shipped hands' weakest points (franka_like 4.6 g, parallel_jaw 5.5 g: they are left as
+/// they are, so their tuned trials do not change) and well above the 0.2 g of box-pad fingers
+/// weighing 15 g, whose contacts the solver otherwise pushes apart faster than the motors close.
+pub const DEFAULT_MIN_SOLVER_MASS: f32 = 0.004;
 
 /// gripper.toml as written on disk.
 #[derive(Debug, Deserialize)]
@@ -55,6 +64,10 @@ struct GripperToml {
     finger_links: Option<Vec<String>>,
     friction: Option<f32>,
     solver_passes: Option<usize>,
+    min_solver_mass: Option<f32>,
+    infer_loops: Option<bool>,
+    #[serde(default, rename = "loop")]
+    loops: Vec<loops::LoopToml>,
     tcp: TcpToml,
     #[serde(default)]
     package_roots: BTreeMap<String, PathBuf>,
@@ -167,8 +180,16 @@ pub struct GripperBody {
     pub links: Vec<String>,
     /// Collision shapes in the body frame.
     pub colliders: Vec<(Pose, SharedShape)>,
-    /// Mass properties in the body frame (unused for the kinematic base).
+    /// Mass properties in the body frame, as the URDF gives them (unused for the kinematic
+    /// base).
     pub mass_properties: MassProperties,
+    /// The mass properties the solver integrates the body with: `mass_properties` raised to
+    /// the hand's `min_solver_mass` (see [`solver_mass`](mass::solver_mass)). Equal to
+    /// `mass_properties` for links heavier than the floor and for the base.
+    pub solver_mass: MassProperties,
+    /// Gravity scale that keeps the body's weight its true weight under `solver_mass`
+    /// (true mass / solver mass; 1 when not raised).
+    pub gravity_scale: f32,
     /// The joint to the parent body; `None` for the base (body 0).
     pub joint: Option<BodyJoint>,
     /// Holds a finger link: its contacts with objects are the grasp's contacts.
@@ -224,8 +245,11 @@ pub struct GripperAsset {
     pub tcp: Pose,
     /// Friction coefficient of every gripper collider.
     pub friction: f32,
+    /// Kinematic loops closed by graspbed (four-bar fingers), see [`LoopClosure`].
+    pub loops: Vec<LoopClosure>,
     /// Solver passes per substep a world needs for this gripper (rapier's
-    /// `num_internal_pgs_iterations`; worlds take the maximum of theirs and this).
+    /// `num_internal_pgs_iterations`; worlds take the maximum of theirs and this): gripper.toml's
+    /// `solver_passes`, else 1, or 4 for a hand with closed loops.
     pub solver_passes: usize,
     /// Pad-to-pad opening, m, at closure fractions 0 (closed) ..= 1 (open), evenly spaced.
     pub opening_table: Vec<f32>,
@@ -397,6 +421,7 @@ impl Compiler<'_> {
             bodies,
             actuators,
             tcp: Pose::IDENTITY,
+            loops: Vec::new(),
             friction,
             solver_passes: spec.solver_passes.unwrap_or(1),
             opening_table: Vec::new(),
@@ -404,7 +429,16 @@ impl Compiler<'_> {
             // What the URDF reader left out comes first: it happened first.
             warnings: self.doc.warnings.iter().cloned().chain(warnings).collect(),
         };
-        tcp::place(self, &placement.link_body, asset)
+        let mut asset = tcp::place(self, &placement.link_body, asset)?;
+        let spec = loops::LoopSpec {
+            infer: self.spec.infer_loops.unwrap_or(true),
+            declared: &self.spec.loops,
+        };
+        asset.loops = loops::close(self, spec, &placement.link_body, &asset)?;
+        if self.spec.solver_passes.is_none() && !asset.loops.is_empty() {
+            asset.solver_passes = loops::SOLVER_PASSES;
+        }
+        Ok(asset)
     }
 }
 
