@@ -48,6 +48,7 @@ pub fn score_vertices(
         present,
         normals: cloud.normals,
         in_mesh_frame: true,
+        category: Some(category),
     };
     Ok(transfer_nearest(&object.mesh, &sampled, f32::INFINITY, ANNOTATE_BLEND).0)
 }

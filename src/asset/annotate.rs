@@ -33,6 +33,9 @@ pub struct LabelledCloud {
     pub normals: Vec<[f32; 3]>,
     /// The points are in the mesh frame already (no alignment needed).
     pub in_mesh_frame: bool,
+    /// The object's class, when the file says it (a 3D AffordanceNet pickle's
+    /// `semantic class`).
+    pub category: Option<Category>,
 }
 
 impl LabelledCloud {
@@ -66,6 +69,7 @@ impl LabelledCloud {
             present: labels.present,
             normals: Vec::new(),
             in_mesh_frame: false,
+            category: None,
         })
     }
 }

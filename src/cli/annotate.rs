@@ -19,12 +19,19 @@ pub struct AnnotateArgs {
     out: PathBuf,
     /// Transfer labels from a labelled cloud of the same shape (same frame up to translation
     /// and scale): a graspbed NPZ sample, a PLY with label properties, or a 3D AffordanceNet
-    /// pickle (with --shape-id).
+    /// pickle (`full_shape_*_data.pkl` or `partial_*_data.pkl`, protocol 2-5, NumPy 1 or 2;
+    /// the entry chosen with --shape-id; its `semantic class` is the category unless
+    /// --category says otherwise).
     #[arg(long, value_name = "FILE")]
     from_cloud: Option<PathBuf>,
-    /// The entry of a 3D AffordanceNet pickle to transfer from.
-    #[arg(long)]
+    /// The entry (`shape_id`) of a 3D AffordanceNet pickle to transfer from; may be left out
+    /// when the file holds one entry.
+    #[arg(long, value_name = "ID")]
     shape_id: Option<String>,
+    /// The view of a partial-view pickle entry (a key of its `partial` dict); may be left out
+    /// when the entry has one view.
+    #[arg(long, value_name = "VIEW")]
+    view: Option<String>,
     /// Vertices farther than this from every cloud point get no label, as a fraction of the
     /// mesh's bounding-box diagonal.
     #[arg(long, default_value_t = 0.05)]
@@ -64,7 +71,18 @@ pub fn annotate(a: AnnotateArgs, out: &mut String) -> anyhow::Result<()> {
         .transpose()?;
     let source = arg_path(&a.mesh, Want::FolderWithOrFile("object.toml"));
     let object = ObjectAsset::load(&source)?;
-    let category = category.or(object.category);
+    let cloud = a
+        .from_cloud
+        .as_ref()
+        .map(|file| {
+            crate::data::labelled_cloud::read(file, a.shape_id.as_deref(), a.view.as_deref())
+                .map(|c| (file, c))
+        })
+        .transpose()?;
+    // An explicit --category wins over the object's and over the cloud file's class.
+    let category = category
+        .or(object.category)
+        .or(cloud.as_ref().and_then(|(_, c)| c.category));
     let mesh = &object.mesh;
     let mut labels = None;
     if let Some(spec) = &a.from_model {
@@ -83,8 +101,7 @@ pub fn annotate(a: AnnotateArgs, out: &mut String) -> anyhow::Result<()> {
             format!("scored {} vertices with `{spec}`", mesh.vertices.len()),
         );
     }
-    if let Some(file) = &a.from_cloud {
-        let cloud = crate::data::labelled_cloud::read(file, a.shape_id.as_deref())?;
+    if let Some((file, cloud)) = cloud {
         let (lo, hi) = mesh.aabb();
         let aligned = if cloud.in_mesh_frame {
             cloud

@@ -11,20 +11,30 @@ use crate::asset::annotate::{LabelledCloud, NearestPoints};
 use crate::asset::{Affordance, AssetError, ObjectAsset};
 
 /// Reads a labelled cloud by its extension: `.npz` (a graspbed sample: `points` and
-/// `labels`) or `.ply` (points with one float property per label name). `shape_id` picks the
-/// entry of a multi-shape file.
-pub fn read(path: &Path, shape_id: Option<&str>) -> Result<LabelledCloud, AssetError> {
+/// `labels`), `.ply` (points with one float property per label name) or `.pkl` (a 3D
+/// AffordanceNet pickle, see [`crate::sensor::io::read_pkl_cloud`]). `shape_id` picks the
+/// entry of a multi-shape file and `view` the view of a partial-view entry.
+pub fn read(
+    path: &Path,
+    shape_id: Option<&str>,
+    view: Option<&str>,
+) -> Result<LabelledCloud, AssetError> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase)
         .unwrap_or_default();
-    if shape_id.is_some() && ext != "pkl" {
-        return Err(AssetError::invalid(
-            path,
-            "--shape-id",
-            "only a multi-shape file (a 3D AffordanceNet pickle) has entries to choose from",
-        ));
+    for (flag, given) in [
+        ("--shape-id", shape_id.is_some()),
+        ("--view", view.is_some()),
+    ] {
+        if given && ext != "pkl" {
+            return Err(AssetError::invalid(
+                path,
+                flag,
+                "only a multi-shape file (a 3D AffordanceNet pickle) has entries to choose from",
+            ));
+        }
     }
     match ext.as_str() {
         "npz" => {
@@ -83,27 +93,40 @@ pub fn read(path: &Path, shape_id: Option<&str>) -> Result<LabelledCloud, AssetE
             };
             // Every label a sample's class has is a channel of its rows; keep those that
             // score somewhere, so the result names only what the cloud says.
-            let present = Affordance::ALL
-                .into_iter()
-                .filter(|l| cloud.labels.iter().any(|r| r[l.channel()] > 0.0))
-                .collect();
+            let present = scoring_labels(&cloud.labels, Affordance::ALL);
             Ok(LabelledCloud {
                 points: cloud.points,
                 scores: cloud.labels,
                 present,
                 normals: cloud.normals,
                 in_mesh_frame,
+                category: None,
             })
         }
         "ply" => LabelledCloud::from_ply(path),
-        "pkl" => Err(AssetError::unsupported(
-            path,
-            "3D AffordanceNet pickles are not read yet: export the entry's points and labels to \
-             a PLY with label properties (or use a graspbed NPZ sample)",
-        )),
+        "pkl" => {
+            let pickled = crate::sensor::io::read_pkl_cloud(path, shape_id, view)?;
+            let mut scores = vec![[0.0f32; 18]; pickled.points.len()];
+            for (label, column) in &pickled.labels {
+                for (row, s) in scores.iter_mut().zip(column) {
+                    row[label.channel()] = *s;
+                }
+            }
+            let present = scoring_labels(&scores, pickled.labels.iter().map(|(l, _)| *l));
+            Ok(LabelledCloud {
+                points: pickled.points,
+                scores,
+                present,
+                // The benchmark's clouds carry no normals; they are centred and scaled.
+                normals: Vec::new(),
+                in_mesh_frame: false,
+                category: Some(pickled.category),
+            })
+        }
         _ => Err(AssetError::unsupported(
             path,
-            "a labelled cloud is a graspbed .npz sample or a .ply with label properties",
+            "a labelled cloud is a graspbed .npz sample, a .ply with label properties or a 3D \
+             AffordanceNet .pkl",
         )),
     }
     .and_then(|c| {
@@ -117,6 +140,18 @@ pub fn read(path: &Path, shape_id: Option<&str>) -> Result<LabelledCloud, AssetE
             Ok(c)
         }
     })
+}
+
+/// The labels among `candidates` that score somewhere in `rows`: a file that writes every
+/// label's column (graspbed's samples, the benchmark's pickles) names only what it marks.
+fn scoring_labels(
+    rows: &[[f32; 18]],
+    candidates: impl IntoIterator<Item = Affordance>,
+) -> Vec<Affordance> {
+    candidates
+        .into_iter()
+        .filter(|l| rows.iter().any(|r| r[l.channel()] > 0.0))
+        .collect()
 }
 
 /// Maps a cloud given up to translation and scale (normalised: centred on its centroid and

@@ -15,6 +15,7 @@
 pub mod jsonl;
 pub mod npz;
 pub mod pkl;
+pub mod unpickle;
 
 use std::path::{Path, PathBuf};
 
@@ -24,8 +25,9 @@ pub use npz::{
     write_sample_npz,
 };
 pub use pkl::{
-    BENCHMARK_LABEL_KEYS, PartialRecord, ShapeRecord, benchmark_label_key, encode_full_shape_pkl,
-    encode_partial_pkl, write_full_shape_pkl, write_partial_pkl,
+    BENCHMARK_LABEL_KEYS, PartialRecord, PickledCloud, ShapeRecord, benchmark_label_key,
+    encode_full_shape_pkl, encode_partial_pkl, read_pkl_cloud, write_full_shape_pkl,
+    write_partial_pkl,
 };
 
 /// Why data could not be encoded: the input is inconsistent with the file format.

@@ -41,6 +41,7 @@
 use std::path::Path;
 
 use super::{DatasetIoError, EncodeError, check_cloud, write_encoded};
+use crate::asset::AssetError;
 use crate::asset::label::{Affordance, Category};
 use crate::sensor::PointCloud;
 
@@ -400,6 +401,258 @@ impl Pickler {
     }
 }
 
+/// One labelled cloud read from a 3D AffordanceNet pickle: a shape's `full_shape`, or one
+/// view of its `partial` dict.
+#[derive(Clone, Debug)]
+pub struct PickledCloud {
+    /// The entry's `shape_id`.
+    pub shape_id: String,
+    /// The view read, for a partial-view file.
+    pub view_id: Option<String>,
+    /// The entry's `semantic class`.
+    pub category: Category,
+    /// `coordinate`, as stored (the benchmark normalises clouds when it loads them).
+    pub points: Vec<[f32; 3]>,
+    /// The arrays of the `label` dict, one score per point each, in channel order.
+    pub labels: Vec<(Affordance, Vec<f32>)>,
+}
+
+/// How many ids an error message lists.
+const LISTED_IDS: usize = 5;
+
+fn listing<'s>(ids: impl ExactSizeIterator<Item = &'s str>) -> String {
+    let n = ids.len();
+    let shown: Vec<String> = ids.take(LISTED_IDS).map(|s| format!("`{s}`")).collect();
+    let more = if n > LISTED_IDS { ", ..." } else { "" };
+    format!("{}{more}", shown.join(", "))
+}
+
+/// Reads one labelled cloud of a 3D AffordanceNet pickle (`full_shape_*_data.pkl`,
+/// `partial_*_data.pkl`, or any pickle of that layout, see the module docs): the entry whose
+/// `shape_id` is `shape_id` (which may be left out when the file holds one entry) and, in a
+/// partial-view file, its view `view` (which may be left out when the entry has one view).
+/// Pickles of protocols 2 to 5 written by NumPy 1 or 2 are read, with `float32` or `float64`
+/// coordinates and `[N, 1]` or `[N]` label arrays. Label names are the benchmark's
+/// (`displaY` included) or graspbed's; an unknown one is an error, and a label the entry
+/// has no array for is simply absent. `rotate_*_data.pkl` holds rotation matrices, not
+/// points, and is refused with a pointer to the full-shape file. Every error names the file
+/// and the entry or field.
+pub fn read_pkl_cloud(
+    path: &Path,
+    shape_id: Option<&str>,
+    view: Option<&str>,
+) -> Result<PickledCloud, AssetError> {
+    use super::unpickle::{UnpickleError, unpickle};
+    let bytes = std::fs::read(path).map_err(|e| AssetError::io(path, e))?;
+    let pickle = unpickle(&bytes).map_err(|e| match e {
+        UnpickleError::UnsupportedOpcode { .. } | UnpickleError::UnsupportedGlobal { .. } => {
+            AssetError::unsupported(path, e.to_string())
+        }
+        _ => AssetError::parse(path, e.to_string()),
+    })?;
+    let root = pickle.root();
+    let invalid = |element: String, message: String| AssetError::invalid(path, element, message);
+    let entries = root.items().ok_or_else(|| {
+        invalid(
+            "the pickle".into(),
+            format!(
+                "a {}, not the list of shape dicts of a 3D AffordanceNet file",
+                root.kind()
+            ),
+        )
+    })?;
+    let ids = entries
+        .iter()
+        .enumerate()
+        .map(|(i, e)| {
+            e.get("shape_id")
+                .and_then(|s| s.as_str())
+                .ok_or_else(|| invalid(format!("entry {i}"), "no text `shape_id`".into()))
+        })
+        .collect::<Result<Vec<&str>, AssetError>>()?;
+    let index = match shape_id {
+        Some(want) => ids.iter().position(|id| *id == want).ok_or_else(|| {
+            invalid(
+                "--shape-id".into(),
+                format!(
+                    "no entry has shape_id `{want}`; the file's {} entries include {}",
+                    ids.len(),
+                    listing(ids.iter().copied())
+                ),
+            )
+        })?,
+        None if ids.len() == 1 => 0,
+        None => {
+            return Err(invalid(
+                "--shape-id".into(),
+                format!(
+                    "the file holds {} entries: choose one with --shape-id (for example {})",
+                    ids.len(),
+                    listing(ids.iter().copied())
+                ),
+            ));
+        }
+    };
+    let entry = entries[index];
+    let id = ids[index];
+    let at = |field: &str| format!("entry `{id}` field `{field}`");
+    let class = entry
+        .get("semantic class")
+        .and_then(|c| c.as_str())
+        .ok_or_else(|| invalid(at("semantic class"), "missing or not text".into()))?;
+    let category = Category::parse(class).ok_or_else(|| {
+        invalid(
+            at("semantic class"),
+            format!(
+                "`{class}` is not a 3D AffordanceNet class (one of: {})",
+                Category::ALL.map(Category::benchmark_name).join(", ")
+            ),
+        )
+    })?;
+    if let Some(listed) = entry.get("affordance") {
+        let names = listed
+            .items()
+            .ok_or_else(|| invalid(at("affordance"), format!("a {}, not a list", listed.kind())))?;
+        for name in names {
+            let text = name.as_str().ok_or_else(|| {
+                invalid(
+                    at("affordance"),
+                    format!("holds a {}, not a label name", name.kind()),
+                )
+            })?;
+            text.parse::<Affordance>()
+                .map_err(|e| invalid(at("affordance"), e.to_string()))?;
+        }
+    }
+    let (cloud, view_id, element) = if let Some(full) = entry.get("full_shape") {
+        if let Some(v) = view {
+            return Err(invalid(
+                "--view".into(),
+                format!("entry `{id}` is a full shape (`full_shape`), it has no view `{v}`"),
+            ));
+        }
+        (full, None, at("full_shape"))
+    } else if let Some(partial) = entry.get("partial") {
+        let views = partial
+            .entries()
+            .ok_or_else(|| invalid(at("partial"), format!("a {}, not a dict", partial.kind())))?;
+        let names = views
+            .iter()
+            .map(|(k, _)| {
+                k.as_str()
+                    .ok_or_else(|| invalid(at("partial"), "a view id that is not text".into()))
+            })
+            .collect::<Result<Vec<&str>, AssetError>>()?;
+        let k = match view {
+            Some(want) => names.iter().position(|n| *n == want).ok_or_else(|| {
+                invalid(
+                    "--view".into(),
+                    format!(
+                        "entry `{id}` has no view `{want}`; its {} views include {}",
+                        names.len(),
+                        listing(names.iter().copied())
+                    ),
+                )
+            })?,
+            None if names.len() == 1 => 0,
+            None => {
+                return Err(invalid(
+                    "--view".into(),
+                    format!(
+                        "entry `{id}` has {} partial views: choose one with --view (for \
+                         example {})",
+                        names.len(),
+                        listing(names.iter().copied())
+                    ),
+                ));
+            }
+        };
+        (
+            views[k].1,
+            Some(names[k].to_string()),
+            format!("entry `{id}` view `{}`", names[k]),
+        )
+    } else if entry.get("rotate").is_some() {
+        return Err(AssetError::unsupported(
+            path,
+            format!(
+                "entry `{id}` holds rotation matrices (`rotate`), not points: a \
+                 rotate_*_data.pkl file pairs with full_shape_*_data.pkl, whose entry of the \
+                 same shape_id has the labelled points"
+            ),
+        ));
+    } else {
+        return Err(invalid(
+            format!("entry `{id}`"),
+            "no `full_shape` or `partial` cloud".into(),
+        ));
+    };
+    let field = |name: &str| format!("{element} `{name}`");
+    let coordinate = cloud
+        .get("coordinate")
+        .ok_or_else(|| invalid(field("coordinate"), "missing".into()))?
+        .to_f32_array()
+        .map_err(|m| invalid(field("coordinate"), m))?;
+    let n = match coordinate.shape[..] {
+        [n, 3] if n > 0 => n,
+        _ => {
+            return Err(invalid(
+                field("coordinate"),
+                format!("shape {:?}, not [N, 3] with N > 0", coordinate.shape),
+            ));
+        }
+    };
+    if coordinate.values.iter().any(|v| !v.is_finite()) {
+        return Err(invalid(field("coordinate"), "holds NaN or infinity".into()));
+    }
+    let points = coordinate
+        .values
+        .chunks_exact(3)
+        .map(|c| [c[0], c[1], c[2]])
+        .collect();
+    let label = cloud
+        .get("label")
+        .ok_or_else(|| invalid(field("label"), "missing".into()))?;
+    let label_entries = label
+        .entries()
+        .ok_or_else(|| invalid(field("label"), format!("a {}, not a dict", label.kind())))?;
+    let mut labels: Vec<(Affordance, Vec<f32>)> = Vec::new();
+    for (key, value) in label_entries {
+        let name = key
+            .as_str()
+            .ok_or_else(|| invalid(field("label"), format!("a {} key", key.kind())))?;
+        let what = format!("{element} label `{name}`");
+        let affordance: Affordance = name
+            .parse()
+            .map_err(|e| invalid(what.clone(), format!("{e}")))?;
+        let scores = value.to_f32_array().map_err(|m| invalid(what.clone(), m))?;
+        if !matches!(scores.shape[..], [m] | [m, 1] if m == n) {
+            return Err(invalid(
+                what,
+                format!(
+                    "shape {:?}, not [{n}, 1] or [{n}] (one score per point)",
+                    scores.shape
+                ),
+            ));
+        }
+        if scores.values.iter().any(|v| !v.is_finite()) {
+            return Err(invalid(what, "holds NaN or infinity".into()));
+        }
+        if labels.iter().any(|(a, _)| *a == affordance) {
+            return Err(invalid(what, format!("a second array for `{affordance}`")));
+        }
+        labels.push((affordance, scores.values));
+    }
+    labels.sort_by_key(|(a, _)| a.channel());
+    Ok(PickledCloud {
+        shape_id: id.to_string(),
+        view_id,
+        category,
+        points,
+        labels,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -439,5 +692,109 @@ mod tests {
         .unwrap_err();
         assert!(err.to_string().contains("shape `s1`"), "{err}");
         assert!(err.to_string().contains("0 label rows"), "{err}");
+    }
+
+    fn fixture(name: &str) -> std::path::PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures/pkl")
+            .join(name)
+    }
+
+    /// What tests/python/make_affordancenet_pkl.py writes for synthetic entry `k`, point `i`.
+    fn synthetic_point(k: usize, i: usize) -> [f32; 3] {
+        let i = i as f32;
+        [0.5 * i + k as f32, -0.25 * i, 0.125 * i * i]
+    }
+
+    #[test]
+    fn numpy_pickles_of_every_protocol_and_both_numpy_spellings_read_alike() {
+        for file in [
+            "p2_numpy1_f4_column.pkl",
+            "p3_numpy1_f8_flat.pkl",
+            "p4_numpy2_f4_column.pkl",
+            "p4_numpy2_f8_flat_fortran.pkl",
+            "p5_numpy1_f4_flat_fortran_nonzero.pkl",
+            "p5_numpy2_f8_column.pkl",
+        ] {
+            let path = fixture(file);
+            for (k, id, class) in [
+                (0, "synthetic_0", Category::Mug),
+                (1, "synthetic_1", Category::TrashCan),
+            ] {
+                let c = read_pkl_cloud(&path, Some(id), None).unwrap_or_else(|e| panic!("{e}"));
+                assert_eq!((c.shape_id.as_str(), c.category), (id, class), "{file}");
+                let want: Vec<[f32; 3]> = (0..4).map(|i| synthetic_point(k, i)).collect();
+                assert_eq!(c.points, want, "{file}");
+                let get = |a: Affordance| {
+                    c.labels
+                        .iter()
+                        .find(|(l, _)| *l == a)
+                        .map(|(_, v)| v.clone())
+                };
+                assert_eq!(
+                    get(Affordance::Grasp),
+                    Some(vec![0.0, 1.0, 0.0, 1.0]),
+                    "{file}"
+                );
+                assert_eq!(get(Affordance::Contain), Some(vec![0.0, 0.25, 0.5, 0.75]));
+                // The benchmark's `displaY` key.
+                assert_eq!(get(Affordance::Display), Some(vec![1.0, 0.0, 0.0, 0.0]));
+                // `--labels nonzero` wrote only the three labels that score.
+                let n = if file.contains("nonzero") { 3 } else { 18 };
+                assert_eq!(c.labels.len(), n, "{file}");
+                assert!(
+                    c.labels.windows(2).all(|w| w[0].0 < w[1].0),
+                    "channel order"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn entries_and_views_are_chosen_by_id() {
+        let full = fixture("p4_numpy2_f4_column.pkl");
+        let e = read_pkl_cloud(&full, None, None).unwrap_err().to_string();
+        assert!(
+            e.contains("p4_numpy2_f4_column.pkl") && e.contains("2 entries"),
+            "{e}"
+        );
+        let e = read_pkl_cloud(&full, Some("synthetic_0"), Some("0")).unwrap_err();
+        assert!(e.to_string().contains("full shape"), "{e}");
+        let partial = fixture("partial_p4_numpy2.pkl");
+        let e = read_pkl_cloud(&partial, Some("synthetic_1"), None).unwrap_err();
+        assert!(e.to_string().contains("2 partial views"), "{e}");
+        let v = read_pkl_cloud(&partial, Some("synthetic_1"), Some("1")).unwrap();
+        assert_eq!(v.view_id.as_deref(), Some("1"));
+        let want: Vec<[f32; 3]> = (1..4).map(|i| synthetic_point(1, i)).collect();
+        assert_eq!(v.points, want);
+    }
+
+    #[test]
+    fn our_own_pickles_read_back() {
+        let cloud = PointCloud {
+            points: vec![[0.1, 0.2, 0.3], [-1.0, 2.5, 0.0]],
+            normals: vec![[0.0, 0.0, 1.0]; 2],
+            labels: vec![[0.0; 18], {
+                let mut r = [0.0; 18];
+                r[Affordance::Stab.channel()] = 0.75;
+                r
+            }],
+        };
+        let bytes = encode_full_shape_pkl(&[ShapeRecord {
+            shape_id: "s1",
+            category: Category::StorageFurniture,
+            cloud: &cloud,
+        }])
+        .unwrap();
+        let dir = std::env::temp_dir().join(format!("graspbed-pkl-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("own.pkl");
+        std::fs::write(&path, &bytes).unwrap();
+        let back = read_pkl_cloud(&path, None, None).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        assert_eq!(back.category, Category::StorageFurniture);
+        assert_eq!(back.points, cloud.points);
+        assert_eq!(back.labels.len(), 18);
+        assert_eq!(back.labels[Affordance::Stab.channel()].1, vec![0.0, 0.75]);
     }
 }
