@@ -103,7 +103,7 @@ pub fn annotate(a: AnnotateArgs, out: &mut String) -> anyhow::Result<()> {
     }
     if let Some((file, cloud)) = cloud {
         let (lo, hi) = mesh.aabb();
-        let aligned = if cloud.in_mesh_frame {
+        let mut aligned = if cloud.in_mesh_frame {
             cloud
         } else {
             crate::asset::annotate::LabelledCloud {
@@ -112,6 +112,10 @@ pub fn annotate(a: AnnotateArgs, out: &mut String) -> anyhow::Result<()> {
                 ..cloud
             }
         };
+        if aligned.normals.is_empty() {
+            aligned.normals =
+                crate::data::labelled_cloud::normals_from_mesh(&aligned.points, &object);
+        }
         let cutoff = a.cutoff * lo.distance(hi);
         let (transferred, coverage) = crate::asset::annotate::transfer_nearest(
             mesh,

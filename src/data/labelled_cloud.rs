@@ -208,6 +208,29 @@ pub fn align_to_mesh(cloud: &[[f32; 3]], object: &ObjectAsset) -> Vec<[f32; 3]> 
         .collect()
 }
 
+/// Points spread over the mesh surface for [`normals_from_mesh`]: about 1 mm apart on a
+/// mug, well below the 4-5 mm walls of the shipped objects, so a point's nearest sample lies
+/// on its own side of a wall.
+const NORMAL_SAMPLES: usize = 100_000;
+
+/// Unit normals for a cloud that has none (3D AffordanceNet's pickles, a PLY of points),
+/// from the mesh it was aligned onto: each point takes the normal of the nearest of many
+/// points spread over the mesh surface. The cloud lies on that surface, so this tells the
+/// inside of a thin wall from its outside, and the transfer then carries labels only
+/// between points and vertices that face the same way (see
+/// [`transfer_nearest`](crate::asset::annotate::transfer_nearest)).
+pub fn normals_from_mesh(points: &[[f32; 3]], object: &ObjectAsset) -> Vec<[f32; 3]> {
+    let surface = crate::sensor::sampling::sample_surface(object, NORMAL_SAMPLES, 0);
+    if surface.points.is_empty() {
+        return Vec::new();
+    }
+    let index = NearestPoints::new(&surface.points);
+    points
+        .iter()
+        .map(|p| surface.normals[index.nearest(*p).0])
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
