@@ -134,7 +134,10 @@ fn labels_come_back_from_a_full_shape_sample_that_gen_wrote() {
     assert!(said.contains("covered"), "{said}");
     assert_eq!(annotated.category, original.category);
     let a = agreement(&original, &annotated);
-    eprintln!("from_npz: {:.2} % of the vertices kept their labels", 100.0 * a);
+    eprintln!(
+        "from_npz: {:.2} % of the vertices kept their labels",
+        100.0 * a
+    );
     assert!(
         a >= 0.95,
         "{:.1} % of the vertices kept their labels",

@@ -85,7 +85,8 @@ pub enum Command {
         command: assets::AssetsCommand,
     },
     /// Write a labelled object folder from a mesh without labels: labels transferred from a
-    /// labelled cloud of the same shape, painted in simple volumes, or a model's scores.
+    /// labelled cloud of the same shape (a graspbed NPZ, a labelled PLY, or an entry of a 3D
+    /// AffordanceNet .pkl), painted in simple volumes, or a model's scores.
     Annotate(annotate::AnnotateArgs),
     /// Write a starter project into DIR: a gripper, an object and a scenario that uses them.
     Init(assets::InitArgs),

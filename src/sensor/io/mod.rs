@@ -1,7 +1,10 @@
 //! Dataset files that existing affordance training code reads unchanged.
 //!
 //! - [`pkl`]: 3D AffordanceNet's `full_shape_{split}_data.pkl` and `partial_{split}_data.pkl`,
-//!   Python pickles (protocol 3) of a list of shape dicts whose arrays are real `numpy.ndarray`s.
+//!   Python pickles (protocol 3) of a list of shape dicts whose arrays are real `numpy.ndarray`s;
+//!   read back, from graspbed or from Python and NumPy, by [`read_pkl_cloud`].
+//! - [`unpickle`]: the strict, data-only pickle reader under [`read_pkl_cloud`] (protocols 2
+//!   to 5, NumPy 1 and 2 arrays; no other class is ever constructed).
 //! - [`npz`]: one NumPy `.npz` archive per sample (points, normals, labels, category,
 //!   intrinsics, camera pose), or any named arrays (`graspbed render --out view.npz`).
 //! - [`jsonl`]: PAVLM-style instruction rows, one JSON object per line, pointing at the NPZ

@@ -1,5 +1,6 @@
-//! 3D AffordanceNet dataset pickles, written byte by byte (no Python needed). Our own writer on
-//! purpose: no maintained Rust crate writes NumPy arrays into Python pickles.
+//! 3D AffordanceNet dataset pickles, written byte by byte and read back (no Python needed). Our
+//! own writer on purpose: no maintained Rust crate writes NumPy arrays into Python pickles;
+//! the reader, [`read_pkl_cloud`], stands on [`super::unpickle`] (why: see there).
 //!
 //! # The format
 //!
@@ -37,6 +38,20 @@
 //! before 1.26, while NumPy 2 keeps `numpy.core.multiarray._reconstruct` importable without
 //! a warning precisely so that old pickles load. Protocol 3 (Python 3.0+) gives us raw
 //! `BINBYTES`, where protocol 2 would need `_codecs.encode` of a latin-1 string.
+//!
+//! # Reading
+//!
+//! [`read_pkl_cloud`] reads one labelled cloud of such a file, ours or one that Python wrote
+//! (the benchmark's own files, a lab's conversions): the same list of dicts, with the
+//! variations Python and NumPy produce. Protocols 2 to 5; arrays of NumPy 1
+//! (`numpy.core.multiarray._reconstruct`) or NumPy 2 (`numpy._core.multiarray._reconstruct`,
+//! and protocol 5's `_frombuffer` over an in-band buffer); float32 or float64 coordinates
+//! `[N, 3]`, C or Fortran order; label arrays `[N, 1]` or `[N]` of any number type; label
+//! keys as the benchmark spells them or as graspbed does. The entry is chosen by `shape_id`,
+//! and in a partial-view file (`"partial": {view_id: cloud}`) the view by its id. The
+//! benchmark's `rotate_{split}_data.pkl` has no points (`"rotate": {"z" | "so3": {i: 3x3}}`,
+//! applied by its loader to the full-shape file's entry of the same index) and is refused
+//! with that explanation.
 
 use std::path::Path;
 

@@ -1082,6 +1082,14 @@ mod tests {
     }
 
     #[test]
+    fn python_2_strings_read_as_text_when_utf8() {
+        // `pickle.dumps('abc', protocol=2)` under Python 2: SHORT_BINSTRING.
+        let p = unpickle(b"\x80\x02U\x03abcq\x00.").unwrap();
+        assert_eq!(p.root().as_str(), Some("abc"));
+        assert_eq!(p.root().kind(), "bytes");
+    }
+
+    #[test]
     fn every_truncation_is_an_error_never_a_panic() {
         for n in 0..SMALL.len() {
             let e = unpickle(&SMALL[..n]).unwrap_err();
