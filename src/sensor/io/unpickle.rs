@@ -409,7 +409,8 @@ mod op {
     pub const BYTEARRAY8: u8 = 0x96;
 }
 
-/// The `pickletools` name of an opcode byte, and why an unsupported one is refused.
+/// The `pickletools` name of an opcode byte, and why an unsupported one is refused (empty
+/// for the opcodes this reader executes).
 fn describe(code: u8) -> (&'static str, &'static str) {
     const TEXT: &str = "a protocol 0/1 text opcode; save the file with protocol 2 or later";
     const OBJECT: &str = "it builds an instance of a Python class, which only Python can do";
@@ -443,9 +444,60 @@ fn describe(code: u8) -> (&'static str, &'static str) {
             "sets are not part of the data this reader takes",
         ),
         0x97 | 0x98 => (
-            "NEXT_BUFFER",
+            if code == 0x97 {
+                "NEXT_BUFFER"
+            } else {
+                "READONLY_BUFFER"
+            },
             "an out-of-band buffer is not in the file; pickle.dump without buffer_callback",
         ),
+        op::MARK => ("MARK", ""),
+        op::STOP => ("STOP", ""),
+        op::POP => ("POP", ""),
+        op::POP_MARK => ("POP_MARK", ""),
+        op::DUP => ("DUP", ""),
+        op::BININT => ("BININT", ""),
+        op::BININT1 => ("BININT1", ""),
+        op::BININT2 => ("BININT2", ""),
+        op::NONE => ("NONE", ""),
+        op::REDUCE => ("REDUCE", ""),
+        op::BINSTRING => ("BINSTRING", ""),
+        op::SHORT_BINSTRING => ("SHORT_BINSTRING", ""),
+        op::BINUNICODE => ("BINUNICODE", ""),
+        op::APPEND => ("APPEND", ""),
+        op::BUILD => ("BUILD", ""),
+        op::GLOBAL => ("GLOBAL", ""),
+        op::DICT => ("DICT", ""),
+        op::EMPTY_DICT => ("EMPTY_DICT", ""),
+        op::APPENDS => ("APPENDS", ""),
+        op::BINGET => ("BINGET", ""),
+        op::LONG_BINGET => ("LONG_BINGET", ""),
+        op::LIST => ("LIST", ""),
+        op::EMPTY_LIST => ("EMPTY_LIST", ""),
+        op::BINPUT => ("BINPUT", ""),
+        op::LONG_BINPUT => ("LONG_BINPUT", ""),
+        op::SETITEM => ("SETITEM", ""),
+        op::TUPLE => ("TUPLE", ""),
+        op::EMPTY_TUPLE => ("EMPTY_TUPLE", ""),
+        op::SETITEMS => ("SETITEMS", ""),
+        op::BINFLOAT => ("BINFLOAT", ""),
+        op::PROTO => ("PROTO", ""),
+        op::TUPLE1 => ("TUPLE1", ""),
+        op::TUPLE2 => ("TUPLE2", ""),
+        op::TUPLE3 => ("TUPLE3", ""),
+        op::NEWTRUE => ("NEWTRUE", ""),
+        op::NEWFALSE => ("NEWFALSE", ""),
+        op::LONG1 => ("LONG1", ""),
+        op::LONG4 => ("LONG4", ""),
+        op::BINBYTES => ("BINBYTES", ""),
+        op::SHORT_BINBYTES => ("SHORT_BINBYTES", ""),
+        op::SHORT_BINUNICODE => ("SHORT_BINUNICODE", ""),
+        op::BINUNICODE8 => ("BINUNICODE8", ""),
+        op::BINBYTES8 => ("BINBYTES8", ""),
+        op::STACK_GLOBAL => ("STACK_GLOBAL", ""),
+        op::MEMOIZE => ("MEMOIZE", ""),
+        op::FRAME => ("FRAME", ""),
+        op::BYTEARRAY8 => ("BYTEARRAY8", ""),
         _ => ("unknown", "not a pickle opcode (is this a pickle?)"),
     }
 }
@@ -487,7 +539,6 @@ impl<'a> Machine<'a> {
             self.opcode = describe(code).0;
             match code {
                 op::PROTO => {
-                    self.opcode = "PROTO";
                     let v = self.bytes(1, "the protocol number")?[0];
                     if v > 5 {
                         return Err(self.malformed(format!(
@@ -496,7 +547,6 @@ impl<'a> Machine<'a> {
                     }
                 }
                 op::FRAME => {
-                    self.opcode = "FRAME";
                     let n = self.uint(8, "the frame length")?;
                     // Frames only group opcodes; their length is checked, not needed.
                     if n > (self.input.len() - self.pos) as u64 {
@@ -504,7 +554,6 @@ impl<'a> Machine<'a> {
                     }
                 }
                 op::STOP => {
-                    self.opcode = "STOP";
                     let root = self.pop()?;
                     return Ok(Pickle {
                         objects: self.objects,
@@ -513,7 +562,6 @@ impl<'a> Machine<'a> {
                 }
                 op::MARK => self.marks.push(self.stack.len()),
                 op::POP => {
-                    self.opcode = "POP";
                     if self.marks.last() == Some(&self.stack.len()) {
                         self.marks.pop();
                     } else {
@@ -521,11 +569,9 @@ impl<'a> Machine<'a> {
                     }
                 }
                 op::POP_MARK => {
-                    self.opcode = "POP_MARK";
                     self.pop_mark()?;
                 }
                 op::DUP => {
-                    self.opcode = "DUP";
                     let top = self.top()?;
                     self.stack.push(top);
                 }
@@ -535,12 +581,10 @@ impl<'a> Machine<'a> {
                         op::LONG_BINPUT => self.uint(4, "a memo key")?,
                         _ => self.memo.len() as u64,
                     };
-                    self.opcode = "PUT";
                     let top = self.top()?;
                     self.memo.insert(key, top);
                 }
                 op::BINGET | op::LONG_BINGET => {
-                    self.opcode = "GET";
                     let key = self.uint(if code == op::BINGET { 1 } else { 4 }, "a memo key")?;
                     let id = *self
                         .memo
@@ -565,7 +609,6 @@ impl<'a> Machine<'a> {
                     self.push(Obj::Int(v as i64));
                 }
                 op::LONG1 | op::LONG4 => {
-                    self.opcode = "LONG";
                     let n = self.uint(if code == op::LONG1 { 1 } else { 4 }, "a length")?;
                     let b = self.bytes_u64(n, "a long int")?;
                     if b.len() > 8 {
@@ -618,7 +661,6 @@ impl<'a> Machine<'a> {
                 }
                 op::EMPTY_TUPLE => self.push(Obj::Tuple(Vec::new())),
                 op::TUPLE1 | op::TUPLE2 | op::TUPLE3 => {
-                    self.opcode = "TUPLE";
                     let n = (code - op::TUPLE1 + 1) as usize;
                     let mut items = Vec::with_capacity(n);
                     for _ in 0..n {
@@ -628,18 +670,15 @@ impl<'a> Machine<'a> {
                     self.push(Obj::Tuple(items));
                 }
                 op::TUPLE => {
-                    self.opcode = "TUPLE";
                     let items = self.pop_mark()?;
                     self.push(Obj::Tuple(items));
                 }
                 op::EMPTY_LIST => self.push(Obj::List(Vec::new())),
                 op::LIST => {
-                    self.opcode = "LIST";
                     let items = self.pop_mark()?;
                     self.push(Obj::List(items));
                 }
                 op::APPEND | op::APPENDS => {
-                    self.opcode = "APPENDS";
                     let items = if code == op::APPEND {
                         vec![self.pop()?]
                     } else {
@@ -656,7 +695,6 @@ impl<'a> Machine<'a> {
                 }
                 op::EMPTY_DICT => self.push(Obj::Dict(Vec::new())),
                 op::DICT | op::SETITEM | op::SETITEMS => {
-                    self.opcode = "SETITEMS";
                     let items = match code {
                         op::SETITEM => {
                             let v = self.pop()?;
@@ -684,13 +722,11 @@ impl<'a> Machine<'a> {
                     }
                 }
                 op::GLOBAL => {
-                    self.opcode = "GLOBAL";
                     let module = self.line("a module name")?;
                     let name = self.line("a global name")?;
                     self.global(module, name)?;
                 }
                 op::STACK_GLOBAL => {
-                    self.opcode = "STACK_GLOBAL";
                     let name = self.pop()?;
                     let module = self.pop()?;
                     let text = |m: &Self, id: Id| match &m.objects[id] {
@@ -701,14 +737,12 @@ impl<'a> Machine<'a> {
                     self.global(&module, &name)?;
                 }
                 op::REDUCE => {
-                    self.opcode = "REDUCE";
                     let args = self.pop()?;
                     let callable = self.pop()?;
                     let made = self.reduce(callable, args)?;
                     self.push(made);
                 }
                 op::BUILD => {
-                    self.opcode = "BUILD";
                     let state = self.pop()?;
                     let target = self.top()?;
                     self.build(target, state)?;
@@ -923,12 +957,13 @@ impl<'a> Machine<'a> {
                     return Err(self.malformed("numpy.dtype() without a type".into()));
                 }
                 let code = self.text(args[0], "the dtype")?;
-                let (kind, size) = code.split_at(code.len().min(1));
-                let size: usize = size.parse().unwrap_or(0);
+                let mut chars = code.chars();
+                let kind = chars.next().unwrap_or(' ');
+                let size: usize = chars.as_str().parse().unwrap_or(0);
                 let supported = match kind {
-                    "f" => matches!(size, 4 | 8),
-                    "i" | "u" => matches!(size, 1 | 2 | 4 | 8),
-                    "b" => size == 1,
+                    'f' => matches!(size, 4 | 8),
+                    'i' | 'u' => matches!(size, 1 | 2 | 4 | 8),
+                    'b' => size == 1,
                     _ => false,
                 };
                 if !supported {
@@ -937,7 +972,7 @@ impl<'a> Machine<'a> {
                     )));
                 }
                 Ok(Obj::Dtype(Dtype {
-                    kind: kind.as_bytes()[0],
+                    kind: kind as u8,
                     size,
                     big_endian: false,
                 }))
@@ -1095,6 +1130,50 @@ mod tests {
             let e = unpickle(&SMALL[..n]).unwrap_err();
             assert!(e.to_string().contains("truncated"), "{n}: {e}");
         }
+    }
+
+    #[test]
+    fn every_corrupted_byte_is_an_answer_never_a_panic() {
+        let array = std::fs::read(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("tests/fixtures/pkl/p2_numpy1_f4_column.pkl"),
+        )
+        .unwrap();
+        for input in [SMALL, &array[..]] {
+            for i in 0..input.len() {
+                for b in [
+                    0x00,
+                    0x01,
+                    0x7f,
+                    0x80,
+                    0xff,
+                    b'(',
+                    b'R',
+                    b'b',
+                    input[i] ^ 0x20,
+                ] {
+                    let mut bad = input.to_vec();
+                    bad[i] = b;
+                    if let Ok(p) = unpickle(&bad) {
+                        // Walk what came out, arrays included.
+                        let mut todo = vec![p.root()];
+                        let mut seen = 0;
+                        while let Some(v) = todo.pop()
+                            && seen < 10_000
+                        {
+                            seen += 1;
+                            let _ = (v.as_str(), v.as_f64(), v.to_f32_array());
+                            todo.extend(v.items().unwrap_or_default());
+                            for (k, x) in v.entries().unwrap_or_default() {
+                                todo.extend([k, x]);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let e = unpickle(b"\x80\x04\x8c\x01\xff.").unwrap_err();
+        assert!(e.to_string().contains("SHORT_BINUNICODE") && e.to_string().contains("UTF-8"));
     }
 
     #[test]
