@@ -105,7 +105,8 @@ def handshake(args):
     return hello
 
 
-def main():
+def parser():
+    """The command line; other servers (tests/python/fastapi_server.py) take the same flags."""
     ap = argparse.ArgumentParser()
     ap.add_argument("--crash-after", type=int, default=None)
     ap.add_argument("--hang-on", type=int, default=None)
@@ -117,7 +118,11 @@ def main():
     ap.add_argument("--binary", action="store_true", help="announce and use base64 arrays")
     ap.add_argument("--batch", action="store_true", help="announce and answer batch requests")
     ap.add_argument("--http", type=int, default=None, help="serve HTTP on 127.0.0.1:PORT")
-    args = ap.parse_args()
+    return ap
+
+
+def main():
+    args = parser().parse_args()
     if args.http is not None:
         return serve_http(args)
     out = sys.stdout

@@ -1,13 +1,21 @@
-//! External models over HTTP (`http://HOST:PORT/PATH`): the JSON request of the subprocess
-//! protocol is POSTed to the URL and the JSON response read back; `GET` on the URL returns the
-//! handshake. A plain HTTP/1.1 client on a TCP stream: loopback and lab servers need no TLS,
-//! and it keeps graspbed free of a web stack. Connection failures and timeouts are retried
-//! with a short back-off; non-200 answers and bad JSON are model errors naming the cause.
-//! Binary arrays and batches work as over the subprocess, when the handshake announces them:
-//! both transports share [`super::wire`].
+//! External models over HTTP (`http://HOST:PORT/PATH`, and `https://` with the `https` cargo
+//! feature): the JSON request of the subprocess protocol is POSTed to the URL and the JSON
+//! response read back; `GET` on the URL returns the handshake. Use it for a model served the
+//! way people serve them (FastAPI + uvicorn, a lab server behind TLS and a token), or running
+//! in another environment or on another machine; `external:` is simpler for a local program.
+//!
+//! The client is [`ureq`]: kept-alive connections, chunked bodies (a streamed answer),
+//! proxies from `HTTP_PROXY`/`HTTPS_PROXY`/`NO_PROXY`, and TLS by rustls when built with
+//! `--features https` (Mozilla's roots compiled in, plus the PEM file named by
+//! [`CA_FILE_VAR`]). [`TOKEN_VAR`], when set, is sent as `Authorization: Bearer ...` on every
+//! request and never written into a message. Connection failures and timeouts are retried
+//! with a short back-off; non-200 answers (with their status and the start of their body),
+//! certificate errors and bad JSON are model errors naming the cause. Binary arrays and
+//! batches work as over the subprocess, when the handshake announces them: both transports
+//! share [`super::wire`].
 
-use std::io::{Read, Write};
-use std::net::{TcpStream, ToSocketAddrs};
+use std::fmt;
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
@@ -16,12 +24,66 @@ use serde_json::{Map, Value};
 use super::model::{AffordanceModel, ModelError, ModelInput, ModelMetadata};
 use super::wire::{self, Features, Response, Transport};
 
+/// The environment variable whose value, when set and not empty, is sent as
+/// `Authorization: Bearer VALUE` to HTTP models.
+pub const TOKEN_VAR: &str = "GRASPBED_MODEL_TOKEN";
+
+/// The environment variable naming a PEM file of certificate authorities trusted for
+/// `https://` models, besides the compiled-in public roots (for a lab's private CA).
+pub const CA_FILE_VAR: &str = "GRASPBED_CA_FILE";
+
+/// The largest answer read (a batch of 32 clouds of 100k points as JSON text is ~60 MB).
+const BODY_LIMIT: u64 = 512 << 20;
+
+/// How to reach an HTTP model. [`HttpOptions::from_env`] is what `--model http://...` uses;
+/// build one by hand to pass a token or a CA file without the environment (tests, a program
+/// talking to several servers).
+#[derive(Clone)]
+pub struct HttpOptions {
+    /// The budget of one request, from connecting to the last byte of the answer.
+    pub timeout: Duration,
+    /// How many times a request that failed to connect, broke off or timed out is tried
+    /// again (with a back-off from 0.2 s, doubling up to 3.2 s).
+    pub retries: usize,
+    /// Sent as `Authorization: Bearer TOKEN` on every request.
+    pub token: Option<String>,
+    /// A PEM file of certificate authorities trusted for `https://` URLs, besides the
+    /// compiled-in public roots.
+    pub ca_file: Option<PathBuf>,
+}
+
+impl HttpOptions {
+    /// `timeout` and `retries`, with the token and CA file from [`TOKEN_VAR`] and
+    /// [`CA_FILE_VAR`] (unset or empty: none).
+    pub fn from_env(timeout: Duration, retries: usize) -> HttpOptions {
+        let var = |name| std::env::var_os(name).filter(|v| !v.is_empty());
+        HttpOptions {
+            timeout,
+            retries,
+            token: var(TOKEN_VAR).map(|v| v.to_string_lossy().into_owned()),
+            ca_file: var(CA_FILE_VAR).map(PathBuf::from),
+        }
+    }
+}
+
+/// Never shows the token.
+impl fmt::Debug for HttpOptions {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("HttpOptions")
+            .field("timeout", &self.timeout)
+            .field("retries", &self.retries)
+            .field("token", &self.token.as_ref().map(|_| "<set>"))
+            .field("ca_file", &self.ca_file)
+            .finish()
+    }
+}
+
 /// A model behind an HTTP endpoint.
 pub struct HttpModel {
-    host: String,
-    port: u16,
-    path: String,
-    timeout: Duration,
+    url: String,
+    agent: ureq::Agent,
+    /// The whole `Authorization` header value, `Bearer TOKEN`.
+    authorization: Option<String>,
     retries: usize,
     metadata: ModelMetadata,
     features: Features,
@@ -29,28 +91,40 @@ pub struct HttpModel {
 }
 
 impl HttpModel {
-    /// Connects to `url` (`http://HOST:PORT/PATH`) and reads its handshake.
+    /// Connects to `url` (`http://HOST:PORT/PATH` or `https://...`) with the token and CA
+    /// file from the environment ([`HttpOptions::from_env`]) and reads its handshake.
     pub fn connect(url: &str, timeout: Duration, retries: usize) -> Result<HttpModel, ModelError> {
-        let rest = url.strip_prefix("http://").ok_or_else(|| {
-            ModelError::Failed(format!("`{url}`: only http:// URLs are supported"))
-        })?;
-        let (authority, path) = rest
-            .split_once('/')
-            .map_or((rest, "/".to_string()), |(a, p)| (a, format!("/{p}")));
-        let (host, port) = match authority.rsplit_once(':') {
-            Some((h, p)) => (
-                h.to_string(),
-                p.parse()
-                    .map_err(|_| ModelError::Failed(format!("`{url}`: bad port `{p}`")))?,
-            ),
-            None => (authority.to_string(), 80),
+        HttpModel::connect_with(url, &HttpOptions::from_env(timeout, retries))
+    }
+
+    /// Connects to `url` with explicit options and reads its handshake.
+    pub fn connect_with(url: &str, options: &HttpOptions) -> Result<HttpModel, ModelError> {
+        let failed = |why: String| ModelError::Failed(format!("`{url}`: {why}"));
+        let uri: ureq::http::Uri = url
+            .parse()
+            .map_err(|e| failed(format!("not a URL ({e})")))?;
+        let https = match uri.scheme_str() {
+            Some("http") => false,
+            Some("https") => true,
+            _ => {
+                return Err(failed(
+                    "use http://HOST:PORT/PATH or https://HOST:PORT/PATH".into(),
+                ));
+            }
         };
+        if uri.host().is_none_or(str::is_empty) {
+            return Err(failed("no host".into()));
+        }
+        let config = ureq::Agent::config_builder()
+            .timeout_global(Some(options.timeout))
+            .http_status_as_error(false)
+            .user_agent(concat!("graspbed/", env!("CARGO_PKG_VERSION")));
+        let config = tls::configure(config, https, options).map_err(failed)?;
         let mut model = HttpModel {
-            host,
-            port,
-            path,
-            timeout,
-            retries,
+            url: url.to_string(),
+            agent: config.build().new_agent(),
+            authorization: options.token.as_ref().map(|t| format!("Bearer {t}")),
+            retries: options.retries,
             metadata: ModelMetadata {
                 name: url.to_string(),
                 version: String::new(),
@@ -58,7 +132,7 @@ impl HttpModel {
             features: Features::default(),
             next_id: AtomicU64::new(0),
         };
-        let body = model.request("GET", None)?;
+        let body = model.request(None)?;
         let (metadata, features) =
             wire::parse_handshake(&body).map_err(|e| ModelError::Failed(format!("{url}: {e}")))?;
         model.metadata = metadata;
@@ -66,76 +140,188 @@ impl HttpModel {
         Ok(model)
     }
 
-    /// One HTTP exchange, retried on connection failures; returns the body of a 200 answer.
-    fn request(&self, method: &str, body: Option<&str>) -> Result<String, ModelError> {
+    /// One exchange (`GET` without a body, `POST` with one), retried on connection
+    /// failures and timeouts; returns the body of a 200 answer.
+    fn request(&self, body: Option<&str>) -> Result<String, ModelError> {
         let mut last = String::new();
         for attempt in 0..=self.retries {
             if attempt > 0 {
                 std::thread::sleep(Duration::from_millis(100 * (1 << attempt.min(5))));
             }
-            match self.exchange(method, body) {
+            match self.exchange(body) {
                 Ok((200, text)) => return Ok(text),
                 Ok((code, text)) => {
                     return Err(ModelError::Failed(format!(
-                        "HTTP {code} from {}:{}{}: {}",
-                        self.host,
-                        self.port,
-                        self.path,
+                        "HTTP {code} from {}: {}",
+                        self.url,
                         wire::truncate(&text)
                     )));
                 }
-                Err(e) => last = e,
+                Err(e) if transient(&e) => last = e.to_string(),
+                Err(e) => {
+                    return Err(ModelError::Failed(format!(
+                        "{}: {e}{}",
+                        self.url,
+                        tls::hint(&e)
+                    )));
+                }
             }
         }
         Err(ModelError::Failed(format!(
-            "{}:{}{}: {last} (after {} attempts)",
-            self.host,
-            self.port,
-            self.path,
+            "{}: {last} (after {} attempts)",
+            self.url,
             self.retries + 1
         )))
     }
 
-    fn exchange(&self, method: &str, body: Option<&str>) -> Result<(u16, String), String> {
-        let addr = (self.host.as_str(), self.port)
-            .to_socket_addrs()
-            .map_err(|e| e.to_string())?
-            .next()
-            .ok_or("no address")?;
-        let mut stream =
-            TcpStream::connect_timeout(&addr, self.timeout).map_err(|e| e.to_string())?;
-        stream
-            .set_read_timeout(Some(self.timeout))
-            .map_err(|e| e.to_string())?;
-        stream
-            .set_write_timeout(Some(self.timeout))
-            .map_err(|e| e.to_string())?;
-        let body = body.unwrap_or("");
-        let head = format!(
-            "{method} {} HTTP/1.1\r\nHost: {}:{}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n",
-            self.path,
-            self.host,
-            self.port,
-            body.len()
-        );
-        stream
-            .write_all(head.as_bytes())
-            .and_then(|_| stream.write_all(body.as_bytes()))
-            .map_err(|e| e.to_string())?;
-        let mut raw = Vec::new();
-        stream
-            .read_to_end(&mut raw)
-            .map_err(|e| format!("reading the answer: {e}"))?;
-        let text = String::from_utf8_lossy(&raw);
-        let (head, body) = text
-            .split_once("\r\n\r\n")
-            .ok_or("an answer without headers")?;
-        let code = head
-            .split_whitespace()
-            .nth(1)
-            .and_then(|c| c.parse().ok())
-            .ok_or("an answer without a status")?;
-        Ok((code, body.to_string()))
+    fn exchange(&self, body: Option<&str>) -> Result<(u16, String), ureq::Error> {
+        let mut response = match body {
+            None => self.headers(self.agent.get(&self.url)).call()?,
+            Some(body) => self
+                .headers(self.agent.post(&self.url))
+                .header("Content-Type", "application/json")
+                .send(body)?,
+        };
+        let code = response.status().as_u16();
+        let text = response
+            .body_mut()
+            .with_config()
+            .limit(BODY_LIMIT)
+            .read_to_string()?;
+        Ok((code, text))
+    }
+
+    /// The headers of every request: JSON wanted, and the token when there is one.
+    fn headers<B>(&self, request: ureq::RequestBuilder<B>) -> ureq::RequestBuilder<B> {
+        let request = request.header("Accept", "application/json");
+        match &self.authorization {
+            Some(value) => request.header("Authorization", value),
+            None => request,
+        }
+    }
+}
+
+/// Failures worth another attempt: the server was not reachable, broke off or was too slow.
+/// A certificate, a bad URL or an oversized answer will not change by trying again.
+fn transient(e: &ureq::Error) -> bool {
+    matches!(
+        e,
+        ureq::Error::Io(_)
+            | ureq::Error::Timeout(_)
+            | ureq::Error::ConnectionFailed
+            | ureq::Error::HostNotFound
+            | ureq::Error::Protocol(_)
+            | ureq::Error::BodyStalled
+    )
+}
+
+/// TLS for `https://` URLs, present only in builds with the `https` feature.
+#[cfg(feature = "https")]
+mod tls {
+    use std::sync::Arc;
+
+    use ureq::config::ConfigBuilder;
+    use ureq::tls::{Certificate, PemItem, RootCerts, TlsConfig, TlsProvider};
+    use ureq::typestate::AgentScope;
+
+    use super::{CA_FILE_VAR, HttpOptions};
+
+    /// Adds the TLS settings for an `https://` URL.
+    pub fn configure(
+        config: ConfigBuilder<AgentScope>,
+        https: bool,
+        options: &HttpOptions,
+    ) -> Result<ConfigBuilder<AgentScope>, String> {
+        Ok(if https {
+            config.tls_config(tls_config(options)?)
+        } else {
+            config
+        })
+    }
+
+    /// rustls with the ring provider (ureq's own default, aws-lc-rs, needs cmake and nasm to
+    /// build), trusting Mozilla's roots and the certificates of the CA file.
+    fn tls_config(options: &HttpOptions) -> Result<TlsConfig, String> {
+        let mut roots: Vec<Certificate<'static>> = webpki_root_certs::TLS_SERVER_ROOT_CERTS
+            .iter()
+            .map(|c| Certificate::from_der(c.as_ref()))
+            .collect();
+        if let Some(file) = &options.ca_file {
+            roots.extend(
+                ca_file(file).map_err(|e| format!("{CA_FILE_VAR}={}: {e}", file.display()))?,
+            );
+        }
+        Ok(TlsConfig::builder()
+            .provider(TlsProvider::Rustls)
+            .root_certs(RootCerts::from(roots))
+            .unversioned_rustls_crypto_provider(Arc::new(rustls::crypto::ring::default_provider()))
+            .build())
+    }
+
+    /// The certificates of a PEM file, each checked to be one rustls can trust (ureq would
+    /// skip a broken one silently, leaving a confusing "unknown issuer" later).
+    fn ca_file(file: &std::path::Path) -> Result<Vec<Certificate<'static>>, String> {
+        let pem = std::fs::read(file).map_err(|e| format!("cannot read it: {e}"))?;
+        let mut certs = Vec::new();
+        for item in ureq::tls::parse_pem(&pem) {
+            match item.map_err(|e| format!("not a PEM file ({e})"))? {
+                PemItem::Certificate(c) => {
+                    rustls::RootCertStore::empty()
+                        .add(rustls::pki_types::CertificateDer::from(c.der()))
+                        .map_err(|e| {
+                            format!("certificate {} is not usable: {e}", certs.len() + 1)
+                        })?;
+                    certs.push(c);
+                }
+                _ => {} // a key or another PEM section next to the certificate
+            }
+        }
+        if certs.is_empty() {
+            return Err(
+                "no certificate in it (expected -----BEGIN CERTIFICATE----- blocks)".into(),
+            );
+        }
+        Ok(certs)
+    }
+
+    /// What to do about a certificate the server's chain does not lead to.
+    pub fn hint(e: &ureq::Error) -> String {
+        let text = e.to_string();
+        if text.contains("certificate") || text.contains("UnknownIssuer") {
+            format!(
+                " (a server with a private certificate authority: set {CA_FILE_VAR} to its PEM file)"
+            )
+        } else {
+            String::new()
+        }
+    }
+}
+
+/// Without the `https` feature, `https://` URLs are refused, naming the feature.
+#[cfg(not(feature = "https"))]
+mod tls {
+    use ureq::config::ConfigBuilder;
+    use ureq::typestate::AgentScope;
+
+    use super::HttpOptions;
+
+    pub fn configure(
+        config: ConfigBuilder<AgentScope>,
+        https: bool,
+        _: &HttpOptions,
+    ) -> Result<ConfigBuilder<AgentScope>, String> {
+        if https {
+            return Err(
+                "https:// needs graspbed built with the `https` cargo feature \
+                        (cargo build --release --features https)"
+                    .into(),
+            );
+        }
+        Ok(config)
+    }
+
+    pub fn hint(_: &ureq::Error) -> String {
+        String::new()
     }
 }
 
@@ -147,7 +333,7 @@ impl Transport for HttpModel {
     fn send(&self, mut request: Map<String, Value>) -> Result<Response, ModelError> {
         let id = self.next_id.fetch_add(1, Ordering::Relaxed) + 1;
         request.insert("id".into(), id.into());
-        let body = self.request("POST", Some(&Value::Object(request).to_string()))?;
+        let body = self.request(Some(&Value::Object(request).to_string()))?;
         wire::parse_response(&body)
     }
 }

@@ -128,7 +128,7 @@ pub enum Model {
 pub enum SpecError {
     /// Not a known form.
     #[error(
-        "`{0}` is not a model SPEC: use oracle, uniform, random, geometric, learned, learned:PATH, external:PROGRAM ARG..., http://HOST:PORT/PATH or onnx:PATH"
+        "`{0}` is not a model SPEC: use oracle, uniform, random, geometric, learned, learned:PATH, external:PROGRAM ARG..., http://HOST:PORT/PATH, https://HOST:PORT/PATH or onnx:PATH"
     )]
     Unknown(String),
     /// The model could not be started.
@@ -142,7 +142,8 @@ pub enum SpecError {
 impl Model {
     /// Parses a SPEC: `oracle`, `uniform`, `random`, `geometric`, `external:PROGRAM ARG...`
     /// (a subprocess speaking the JSON-lines protocol; started here), `http://HOST:PORT/PATH`
-    /// (the same JSON over HTTP), `onnx:PATH` (an ONNX graph run in-process; needs the `onnx`
+    /// (the same JSON over HTTP; `https://` with the `https` cargo feature; the token and CA
+    /// file from `GRASPBED_MODEL_TOKEN` and `GRASPBED_CA_FILE`), `onnx:PATH` (an ONNX graph run in-process; needs the `onnx`
     /// cargo feature, on by default).
     pub fn from_spec(spec: &str) -> Result<Model, SpecError> {
         let blind = |m: Arc<dyn AffordanceModel>| Ok(Model::Blind(m));
@@ -158,7 +159,7 @@ impl Model {
                         .map_err(|e| SpecError::Start(s.to_string(), e.to_string()))?;
                 blind(Arc::new(model))
             }
-            s if s.starts_with("http://") => {
+            s if s.starts_with("http://") || s.starts_with("https://") => {
                 let model =
                     super::http::HttpModel::connect(s, std::time::Duration::from_secs(30), 3)
                         .map_err(|e| SpecError::Start(s.to_string(), e.to_string()))?;

@@ -171,7 +171,8 @@ pub fn gen_merge(a: GenMergeArgs, out: &mut String) -> anyhow::Result<()> {
 #[derive(Args)]
 pub struct EvalArgs {
     /// Model SPEC: oracle, uniform, random, geometric, learned, learned:PATH,
-    /// external:PROGRAM ARG..., http://HOST:PORT/PATH or onnx:PATH (docs/model-protocol.md).
+    /// external:PROGRAM ARG..., http://HOST:PORT/PATH, https://HOST:PORT/PATH or onnx:PATH
+    /// (docs/model-protocol.md).
     #[arg(long)]
     model: String,
     /// A `graspbed gen` folder.
