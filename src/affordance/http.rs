@@ -157,14 +157,13 @@ impl HttpModel {
                         wire::truncate(&text)
                     )));
                 }
-                Err(e) if transient(&e) => last = e.to_string(),
-                Err(e) => {
-                    return Err(ModelError::Failed(format!(
-                        "{}: {e}{}",
-                        self.url,
-                        tls::hint(&e)
-                    )));
-                }
+                Err(e) => match tls::failure(&e) {
+                    Some(hint) => {
+                        return Err(ModelError::Failed(format!("{}: {e}{hint}", self.url)));
+                    }
+                    None if transient(&e) => last = e.to_string(),
+                    None => return Err(ModelError::Failed(format!("{}: {e}", self.url))),
+                },
             }
         }
         Err(ModelError::Failed(format!(
@@ -202,7 +201,8 @@ impl HttpModel {
 }
 
 /// Failures worth another attempt: the server was not reachable, broke off or was too slow.
-/// A certificate, a bad URL or an oversized answer will not change by trying again.
+/// A bad URL or an oversized answer will not change by trying again (nor will a TLS failure,
+/// which reaches here as an I/O error and is told apart first by [`tls::failure`]).
 fn transient(e: &ureq::Error) -> bool {
     matches!(
         e,
@@ -240,7 +240,10 @@ mod tls {
     }
 
     /// rustls with the ring provider (ureq's own default, aws-lc-rs, needs cmake and nasm to
-    /// build), trusting Mozilla's roots and the certificates of the CA file.
+    /// build), trusting Mozilla's roots and the certificates of the CA file. rustls deprecates
+    /// ring's provider for lacking post-quantum key exchange, which only aws-lc-rs offers; the
+    /// classical suites it keeps are what model servers (uvicorn, nginx) negotiate today.
+    #[allow(deprecated)]
     fn tls_config(options: &HttpOptions) -> Result<TlsConfig, String> {
         let mut roots: Vec<Certificate<'static>> = webpki_root_certs::TLS_SERVER_ROOT_CERTS
             .iter()
@@ -264,16 +267,12 @@ mod tls {
         let pem = std::fs::read(file).map_err(|e| format!("cannot read it: {e}"))?;
         let mut certs = Vec::new();
         for item in ureq::tls::parse_pem(&pem) {
-            match item.map_err(|e| format!("not a PEM file ({e})"))? {
-                PemItem::Certificate(c) => {
-                    rustls::RootCertStore::empty()
-                        .add(rustls::pki_types::CertificateDer::from(c.der()))
-                        .map_err(|e| {
-                            format!("certificate {} is not usable: {e}", certs.len() + 1)
-                        })?;
-                    certs.push(c);
-                }
-                _ => {} // a key or another PEM section next to the certificate
+            // Keys or other sections next to the certificates are passed over.
+            if let PemItem::Certificate(c) = item.map_err(|e| format!("not a PEM file ({e})"))? {
+                rustls::RootCertStore::empty()
+                    .add(rustls::pki_types::CertificateDer::from(c.der()))
+                    .map_err(|e| format!("certificate {} is not usable: {e}", certs.len() + 1))?;
+                certs.push(c);
             }
         }
         if certs.is_empty() {
@@ -284,16 +283,23 @@ mod tls {
         Ok(certs)
     }
 
-    /// What to do about a certificate the server's chain does not lead to.
-    pub fn hint(e: &ureq::Error) -> String {
-        let text = e.to_string();
-        if text.contains("certificate") || text.contains("UnknownIssuer") {
-            format!(
-                " (a server with a private certificate authority: set {CA_FILE_VAR} to its PEM file)"
-            )
-        } else {
-            String::new()
-        }
+    /// When `e` is a TLS failure (a certificate not trusted, a handshake refused): what to
+    /// add to its message. Such failures are not retried. rustls reports them through the
+    /// I/O error of the stream, so that error's source is looked at too.
+    pub fn failure(e: &ureq::Error) -> Option<String> {
+        let rustls_error = match e {
+            ureq::Error::Rustls(r) => Some(r),
+            ureq::Error::Io(io) => io.get_ref().and_then(|inner| inner.downcast_ref()),
+            ureq::Error::Tls(_) | ureq::Error::Pem(_) => return Some(String::new()),
+            _ => None,
+        }?;
+        Some(match rustls_error {
+            rustls::Error::InvalidCertificate(_) => format!(
+                " (a server whose certificate comes from a private certificate authority: set \
+                 {CA_FILE_VAR} to that authority's PEM file)"
+            ),
+            _ => String::new(),
+        })
     }
 }
 
@@ -311,17 +317,16 @@ mod tls {
         _: &HttpOptions,
     ) -> Result<ConfigBuilder<AgentScope>, String> {
         if https {
-            return Err(
-                "https:// needs graspbed built with the `https` cargo feature \
-                        (cargo build --release --features https)"
-                    .into(),
-            );
+            let why = "https:// needs graspbed built with the `https` cargo feature \
+                       (cargo build --release --features https)";
+            return Err(why.into());
         }
         Ok(config)
     }
 
-    pub fn hint(_: &ureq::Error) -> String {
-        String::new()
+    /// No TLS, no TLS failures.
+    pub fn failure(_: &ureq::Error) -> Option<String> {
+        None
     }
 }
 
