@@ -265,6 +265,8 @@ fn eval_affordance_stderr(url: &str, vars: &[(&str, &str)]) -> String {
         .arg(&*empty)
         .env_remove("GRASPBED_MODEL_TOKEN")
         .env_remove("GRASPBED_CA_FILE")
+        .env_remove("NO_PROXY")
+        .env_remove("no_proxy")
         .envs(vars.iter().copied());
     let o = command.output().expect("the graspbed binary runs");
     assert!(!o.status.success());
@@ -301,6 +303,10 @@ fn a_bearer_token_is_sent_and_a_missing_one_is_a_401_error() {
     // The command line takes the token from GRASPBED_MODEL_TOKEN.
     let url = server.url();
     let err = eval_affordance_stderr(&url, &[("GRASPBED_MODEL_TOKEN", TOKEN)]);
+    assert!(reached_the_data(&err), "{err}");
+    // A proxy (here one where nobody listens) is not asked for a model on loopback.
+    let proxy = ("HTTP_PROXY", "http://127.0.0.1:1");
+    let err = eval_affordance_stderr(&url, &[("GRASPBED_MODEL_TOKEN", TOKEN), proxy]);
     assert!(reached_the_data(&err), "{err}");
     let err = eval_affordance_stderr(&url, &[]);
     assert!(err.contains("HTTP 401"), "{err}");

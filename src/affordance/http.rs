@@ -5,7 +5,7 @@
 //! in another environment or on another machine; `external:` is simpler for a local program.
 //!
 //! The client is [`ureq`]: kept-alive connections, chunked bodies (a streamed answer),
-//! proxies from `HTTP_PROXY`/`HTTPS_PROXY`/`NO_PROXY`, and TLS by rustls when built with
+//! proxies from `HTTP_PROXY`/`HTTPS_PROXY`/`NO_PROXY` (never for loopback), and TLS by rustls when built with
 //! `--features https` (Mozilla's roots compiled in, plus the PEM file named by
 //! [`CA_FILE_VAR`]). [`TOKEN_VAR`], when set, is sent as `Authorization: Bearer ...` on every
 //! request and never written into a message. Connection failures and timeouts are retried
@@ -112,13 +112,18 @@ impl HttpModel {
                 ));
             }
         };
-        if uri.host().is_none_or(str::is_empty) {
+        let Some(host) = uri.host().filter(|h| !h.is_empty()) else {
             return Err(failed("no host".into()));
-        }
-        let config = ureq::Agent::config_builder()
+        };
+        let mut config = ureq::Agent::config_builder()
             .timeout_global(Some(options.timeout))
             .http_status_as_error(false)
             .user_agent(concat!("graspbed/", env!("CARGO_PKG_VERSION")));
+        // A proxy cannot reach this machine's loopback: a model served on it is always
+        // asked directly, whatever HTTP_PROXY says (ureq would need NO_PROXY for that).
+        if is_loopback(host) {
+            config = config.proxy(None);
+        }
         let config = tls::configure(config, https, options).map_err(failed)?;
         let mut model = HttpModel {
             url: url.to_string(),
@@ -198,6 +203,15 @@ impl HttpModel {
             None => request,
         }
     }
+}
+
+/// `localhost`, `127.x.y.z` or `[::1]`.
+fn is_loopback(host: &str) -> bool {
+    let bare = host.trim_start_matches('[').trim_end_matches(']');
+    bare.eq_ignore_ascii_case("localhost")
+        || bare
+            .parse::<std::net::IpAddr>()
+            .is_ok_and(|ip| ip.is_loopback())
 }
 
 /// Failures worth another attempt: the server was not reachable, broke off or was too slow.
