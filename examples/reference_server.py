@@ -1,10 +1,10 @@
 #!/usr/bin/env python3
 """graspbed's reference affordance-model server (numpy only), over JSON lines on stdin/stdout
-or over HTTP (`--http PORT`: GET / returns the handshake, POST / answers one request).
+or over HTTP (`--http PORT`: GET returns the handshake, POST answers one request): a toy model
+served by graspbed.serve (python/graspbed/serve.py), with flags that make it misbehave for
+graspbed's tests (tests/external.rs).
 
-Protocol (docs/model-protocol.md): on start, one line {"name", "version", "protocol": 1};
-then, per request line {"id", "instruction", "points": [[x, y, z], ...], "normals"?}, one
-response line {"id", "scores": [...]} or {"id", "error": "..."}. Optional forms:
+The protocol is docs/model-protocol.md; graspbed.serve speaks it. Options:
   --binary           announce "binary": true; clouds must then come as "points_b64" /
                      "normals_b64" (base64 of little-endian f32, N x 3) with "n", and scores
                      go back as "scores_b64"
@@ -14,7 +14,7 @@ response line {"id", "scores": [...]} or {"id", "error": "..."}. Optional forms:
 The model itself is a toy: the score of a point falls with its distance from the cloud's
 highest point for "open"/"pour" instructions, and rises with the distance from the vertical
 axis otherwise (handles stick out). Flags make it misbehave, for graspbed's tests:
-  --crash-after N    exit after answering N requests (over HTTP too)
+  --crash-after N    exit, as a crash, on the request after the first N (over HTTP too)
   --hang-on N        never answer request number N (1-based)
   --wrong-length     return one score too few
   --nan              return NaN scores
@@ -23,13 +23,26 @@ axis otherwise (handles stick out). Flags make it misbehave, for graspbed's test
   --fail-on WORD     answer an error for clouds whose instruction contains WORD
 """
 import argparse
-import base64
-import json
+import importlib.util
 import os
-import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+
+def load_serve():
+    """The checkout's graspbed.serve, loaded from its file: it is pure Python, and this works
+    before the compiled package is built (importing the package `graspbed` would load its
+    extension). With graspbed installed, `from graspbed.serve import ...` is the same."""
+    path = Path(__file__).resolve().parent.parent / "python" / "graspbed" / "serve.py"
+    spec = importlib.util.spec_from_file_location("graspbed_serve", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+serve = load_serve()
 
 
 def scores_for(instruction, points):
@@ -48,61 +61,57 @@ def scores_for(instruction, points):
     return np.clip(s, 0.0, 1.0)
 
 
-def array_b64(cloud, key):
-    raw = np.frombuffer(base64.b64decode(cloud[key], validate=True), dtype="<f4")
-    if raw.size != 3 * cloud["n"]:
-        raise ValueError(f"{key} holds {raw.size} floats, not 3 x n = {3 * cloud['n']}")
-    return raw.reshape(-1, 3)
+def model(args):
+    """predict for serve(): one cloud, or lists of clouds with --batch. Requests are counted
+    as predict is called once per request either way."""
+    served = 0
+
+    def one(points, instruction):
+        """One cloud's scores, or the exception refusing it (returned, so that in a batch it
+        fails only its own cloud)."""
+        if args.fail_on is not None and args.fail_on in instruction:
+            return ValueError(f"refusing `{instruction}`")
+        s = scores_for(instruction, points)
+        if args.wrong_length:
+            s = s[:-1]
+        if args.nan:
+            s = np.full(len(s), np.nan)
+        return s
+
+    def predict(points, instruction):
+        nonlocal served
+        served += 1
+        if args.crash_after is not None and served > args.crash_after:
+            os._exit(3)  # at once, as a crash: no answer, no orderly shutdown
+        if args.hang_on is not None and served == args.hang_on:
+            time.sleep(3600)
+        if args.batch:
+            return [one(p, i) for p, i in zip(points, instruction)]
+        s = one(points, instruction)
+        if isinstance(s, Exception):
+            raise s
+        return s
+
+    return predict
 
 
-def points_of(cloud, args):
-    """The cloud's points: base64 little-endian f32 when the handshake announced binary, JSON
-    arrays otherwise. The other form is refused, so a client that ignores the handshake is
-    caught."""
-    if args.binary:
-        if "points" in cloud or "normals" in cloud:
-            raise ValueError("binary was announced: expected points_b64 / normals_b64")
-        if "normals_b64" in cloud:
-            array_b64(cloud, "normals_b64")
-        return array_b64(cloud, "points_b64")
-    if "points_b64" in cloud:
-        raise ValueError("binary was not announced: expected points")
-    return cloud["points"]
+class Misbehaving(serve.ModelServer):
+    """The protocol with the answers that --garbage and --bad-base64 ask for."""
 
+    def __init__(self, predict, args):
+        super().__init__(predict, batch=args.batch, binary=args.binary, name="reference",
+                         version="1.0")
+        self.args = args
 
-def answer_cloud(cloud, args):
-    """One cloud's answer: {"scores"} / {"scores_b64"}, or {"error"} (never an exception)."""
-    try:
-        if args.fail_on is not None and args.fail_on in cloud["instruction"]:
-            raise ValueError(f"refusing `{cloud['instruction']}`")
-        s = scores_for(cloud["instruction"], points_of(cloud, args))
-    except Exception as e:  # an error response, not a crash
-        return {"error": str(e)}
-    if args.wrong_length:
-        s = s[:-1]
-    if args.nan:
-        s = np.full(len(s), np.nan)
-    if args.bad_base64:
-        return {"scores_b64": "this is *not* base64!"}
-    if args.binary:
-        return {"scores_b64": base64.b64encode(s.astype("<f4").tobytes()).decode("ascii")}
-    return {"scores": s.tolist()}
+    def scores_entry(self, scores):
+        if self.args.bad_base64:
+            return {"scores_b64": "this is *not* base64!"}
+        return super().scores_entry(scores)
 
-
-def answer(req, args):
-    """The answer to one request line (one cloud, or a batch when announced)."""
-    if args.batch and "batch" in req:
-        return {"id": req.get("id"), "batch": [answer_cloud(c, args) for c in req["batch"]]}
-    return {"id": req.get("id"), **answer_cloud(req, args)}
-
-
-def handshake(args):
-    hello = {"name": "reference", "version": "1.0", "protocol": 1}
-    if args.binary:
-        hello["binary"] = True
-    if args.batch:
-        hello["batch"] = True
-    return hello
+    def encode_answer(self, answer):
+        if self.args.garbage:
+            return "this is not json"
+        return super().encode_answer(answer)
 
 
 def main():
@@ -118,63 +127,11 @@ def main():
     ap.add_argument("--batch", action="store_true", help="announce and answer batch requests")
     ap.add_argument("--http", type=int, default=None, help="serve HTTP on 127.0.0.1:PORT")
     args = ap.parse_args()
-    if args.http is not None:
-        return serve_http(args)
-    out = sys.stdout
-    out.write(json.dumps(handshake(args)) + "\n")
-    out.flush()
-    served = 0
-    for line in sys.stdin:
-        if not line.strip():
-            continue
-        served += 1
-        req = json.loads(line)
-        if args.hang_on is not None and served == args.hang_on:
-            time.sleep(3600)
-        if args.garbage:
-            out.write("this is not json\n")
-        else:
-            out.write(json.dumps(answer(req, args), allow_nan=True) + "\n")
-        out.flush()
-        if args.crash_after is not None and served >= args.crash_after:
-            sys.exit(3)
-
-
-def serve_http(args):
-    from http.server import BaseHTTPRequestHandler, HTTPServer
-
-    served = 0
-
-    class Handler(BaseHTTPRequestHandler):
-        def reply(self, code, body):
-            data = body.encode()
-            self.send_response(code)
-            self.send_header("Content-Type", "application/json")
-            self.send_header("Content-Length", str(len(data)))
-            self.end_headers()
-            self.wfile.write(data)
-
-        def do_GET(self):
-            self.reply(200, json.dumps(handshake(args)))
-
-        def do_POST(self):
-            body = self.rfile.read(int(self.headers.get("Content-Length", 0)))
-            if args.garbage:
-                return self.reply(200, "this is not json")
-            try:
-                req = json.loads(body)
-            except ValueError:
-                return self.reply(400, json.dumps({"error": "bad request"}))
-            self.reply(200, json.dumps(answer(req, args), allow_nan=True))
-            nonlocal served
-            served += 1
-            if args.crash_after is not None and served >= args.crash_after:
-                os._exit(3)  # at once, as a crash: no orderly shutdown of the server
-
-        def log_message(self, *a):
-            pass
-
-    HTTPServer(("127.0.0.1", args.http), Handler).serve_forever()
+    server = Misbehaving(model(args), args)
+    if args.http is None:
+        serve.serve_stdio(server)
+    else:
+        serve.make_http_server(server, ("127.0.0.1", args.http)).serve_forever()
 
 
 if __name__ == "__main__":
