@@ -88,7 +88,8 @@ class ModelServer:
         "error"}``, or ``{"id", "batch": [...]}`` for a batch. Never raises: a bad request or
         an exception in predict is an ``error`` answer."""
         if not isinstance(request, dict):
-            return {"id": None, "error": f"a request must be a JSON object, not {_json_type(request)}"}
+            what = _json_type(request)
+            return {"id": None, "error": f"bad request: not a JSON object but {what}"}
         rid = request.get("id")
         if "batch" not in request:
             try:
@@ -102,10 +103,11 @@ class ModelServer:
                 result = self._call(*cloud)
             return {"id": rid, **self._entry(result)}
         if not self.batch:
-            return {"id": rid, "error": "bad request: a batch, but the handshake did not announce batch"}
+            return {"id": rid, "error": "bad request: a batch, but batch was not announced"}
         clouds = request["batch"]
         if not isinstance(clouds, list):
-            return {"id": rid, "error": f"bad request: `batch` must be a list, not {_json_type(clouds)}"}
+            what = _json_type(clouds)
+            return {"id": rid, "error": f"bad request: `batch` must be a list, not {what}"}
         # A malformed cloud fails only its own entry; predict gets the others, in order.
         entries: list = [None] * len(clouds)
         good = []
@@ -163,7 +165,9 @@ class ModelServer:
             raise RequestError(f"{where} has no string `instruction`")
         if self.binary:
             if "points" in cloud or "normals" in cloud:
-                raise RequestError(f"{where}: binary was announced: expected points_b64 / normals_b64")
+                raise RequestError(
+                    f"{where}: binary was announced: expected points_b64 / normals_b64"
+                )
             n = cloud.get("n")
             if not isinstance(n, int) or isinstance(n, bool) or n < 0:
                 raise RequestError(f"{where}: binary clouds need a count `n`, got {n!r}")

@@ -288,8 +288,8 @@ def test_one_cloud_answers_in_the_announced_form():
     assert plain.answer({"id": 1, "instruction": "x", "points": CLOUD}) == {
         "id": 1, "scores": [0.0, 1.0, 0.0]}
     # JSON has no NaN: non-finite scores go as null, which graspbed rejects as non-finite.
-    assert json.loads(plain.answer_text(json.dumps(
-        {"id": 2, "instruction": "nan", "points": CLOUD}))) == {"id": 2, "scores": [None, 0.5, None]}
+    text = plain.answer_text(json.dumps({"id": 2, "instruction": "nan", "points": CLOUD}))
+    assert json.loads(text) == {"id": 2, "scores": [None, 0.5, None]}
     assert "shape (3, 3), not one score per point" in plain.answer(
         {"id": 3, "instruction": "2d", "points": CLOUD})["error"]
     assert "binary was not announced" in plain.answer(
