@@ -336,7 +336,7 @@ def parse_address(http: Union[int, str]) -> tuple:
         host, port = "127.0.0.1", http
     elif isinstance(http, str):
         host, _, port_text = http.rpartition(":")
-        host = host.strip("[]") or "127.0.0.1"
+        host = host or "127.0.0.1"
         try:
             port = int(port_text)
         except ValueError:
