@@ -48,9 +48,9 @@ class ModelServer:
     answer to one request.
 
     `serve` runs one over stdio or HTTP; use this class directly to speak the protocol over
-    another transport. Its methods `scores_entry` and `encode_answer` are where an answer takes its
-    form; a subclass may override them (graspbed's reference server does, to misbehave on
-    purpose for graspbed's own tests).
+    another transport. Its methods `scores_entry` and `encode_answer` are where an answer
+    takes its form; a subclass may override them (graspbed's reference server does, to
+    misbehave on purpose for graspbed's own tests).
 
     `predict` is called one call at a time (a lock guards it, as HTTP requests are read and
     answered on several threads), so it needs no locking of its own.
