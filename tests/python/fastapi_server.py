@@ -30,6 +30,7 @@ ap.add_argument("--token", default=None)
 ap.add_argument("--chunked", action="store_true")
 ap.add_argument("--tls", default=None, metavar="DIR")
 args = ap.parse_args()
+model = reference_server.server(args)
 
 app = FastAPI()
 
@@ -55,12 +56,12 @@ def refused(request):
 
 @app.get("/{path:path}")
 async def handshake(request: Request):
-    return refused(request) or reply(reference_server.handshake(args))
+    return refused(request) or reply(model.handshake())
 
 
 @app.post("/{path:path}")
 async def predict(request: Request):
-    return refused(request) or reply(reference_server.answer(await request.json(), args))
+    return refused(request) or reply(model.answer(await request.json()))
 
 
 def main():
