@@ -6,8 +6,10 @@ use std::path::Path;
 
 use serde::Serialize;
 
+use crate::asset::gripper::measure::Pads;
 use crate::asset::gripper::{Drive, JointKind};
 use crate::asset::mesh::MeshStats;
+use crate::asset::pose::rpy_from_rotation;
 use crate::asset::urdf::UrdfDocument;
 use crate::asset::{AssetError, GripperAsset, ObjectAsset};
 
@@ -39,10 +41,26 @@ pub struct GripperReport {
     pub joints: Vec<String>,
     /// Finger links.
     pub finger_links: Vec<String>,
-    /// Opening range, m.
+    /// Opening range, m: the pad-to-pad gap closed and open.
     pub opening_m: [f32; 2],
+    /// The finger pads at the open position in the TCP frame (`None` when no ray meets a
+    /// finger, which a loaded gripper's fingers always allow).
+    pub pads: Option<Pads>,
+    /// The TCP in the base link's frame.
+    pub tcp: TcpReport,
     /// Warnings.
     pub warnings: Vec<String>,
+}
+
+/// Where the grasp frame is: in the base link's frame, z = approach, y = closing axis.
+#[derive(Debug, Serialize)]
+pub struct TcpReport {
+    /// The base link.
+    pub link: String,
+    /// Position, m.
+    pub xyz: [f32; 3],
+    /// Fixed-axis roll, pitch, yaw, rad.
+    pub rpy: [f32; 3],
 }
 
 /// An object's summary.
@@ -154,6 +172,12 @@ fn gripper_report(g: &GripperAsset) -> GripperReport {
         joints,
         finger_links,
         opening_m: [g.opening_table[0], g.max_opening()],
+        pads: g.finger_pads(),
+        tcp: TcpReport {
+            link: g.bodies[0].links[0].clone(),
+            xyz: g.tcp.translation.to_array(),
+            rpy: rpy_from_rotation(g.tcp.rotation),
+        },
         warnings: g.warnings.clone(),
     }
 }
@@ -212,8 +236,31 @@ impl CheckReport {
                 let _ = writeln!(s, "  finger links: {}", g.finger_links.join(", "));
                 let _ = writeln!(
                     s,
-                    "  opening: {:.4} .. {:.4} m",
+                    "  opening: {:.4} m closed .. {:.4} m open (pad to pad)",
                     g.opening_m[0], g.opening_m[1]
+                );
+                // Values that round to zero print as 0, not -0.
+                let z = |v: f32, resolution: f32| if v.abs() < resolution / 2.0 { 0.0 } else { v };
+                if let Some(p) = &g.pads {
+                    let c = p.centre();
+                    let _ = writeln!(
+                        s,
+                        "  finger depth: pads {:.1} mm along the approach (their centre {:+.1} mm from the TCP), {:.1} mm wide; fingertips {:.1} mm beyond the TCP (open)",
+                        p.length() * 1e3,
+                        z(c.z * 1e3, 0.1),
+                        p.width() * 1e3,
+                        p.tip_z * 1e3
+                    );
+                }
+                let (t, [x, y, zz], [r, pi, ya]) = (
+                    &g.tcp,
+                    g.tcp.xyz.map(|v| z(v, 1e-4)),
+                    g.tcp.rpy.map(|v| z(v, 1e-4)),
+                );
+                let _ = writeln!(
+                    s,
+                    "  TCP in link `{}`: xyz [{x:.4}, {y:.4}, {zz:.4}] m, rpy [{r:.4}, {pi:.4}, {ya:.4}] rad (z = approach, y = closing)",
+                    t.link
                 );
                 for w in &g.warnings {
                     let _ = writeln!(s, "  warning: {w}");

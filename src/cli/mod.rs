@@ -7,6 +7,7 @@ mod annotate;
 mod assets;
 mod bench;
 mod data;
+mod gripper;
 mod loop_verbs;
 pub mod progress;
 mod single;
@@ -77,6 +78,12 @@ pub enum Command {
         /// What to do with them.
         #[command(subcommand)]
         command: data::ObjectsCommand,
+    },
+    /// Grippers: `gripper init URDF` proposes a gripper.toml from a URDF alone.
+    Gripper {
+        /// What to do.
+        #[command(subcommand)]
+        command: gripper::GripperCommand,
     },
     /// The assets embedded in this binary (grippers, objects, scenarios, weights).
     Assets {
@@ -150,6 +157,7 @@ pub fn run(cli: Cli, out: &mut String) -> anyhow::Result<()> {
         Command::CompareMerge(a) => loop_verbs::compare_merge(a, out),
         Command::Metrics(a) => data::metrics(a, out),
         Command::Objects { command } => data::objects(command, out),
+        Command::Gripper { command } => gripper::gripper(command, out),
         Command::Assets { command } => assets::assets(command, out),
         Command::Init(a) => assets::init(a, out),
         Command::Annotate(a) => annotate::annotate(a, out),

@@ -9,15 +9,21 @@
 //! [`GripperAsset::load`] reads the files; the compilation's stages, in order, are `tree`
 //! (the links and joints below `base_link`), `actuators` (what drives each joint), `bodies`
 //! (links merged over fixed joints), `mass` (colliders and mass properties) and `tcp` (the
-//! grasp frame and the opening table).
+//! grasp frame and the opening table). `measure` measures the fingers (gap and pads) for the
+//! opening table, `graspbed check` and `init`, which proposes a gripper.toml from a URDF alone
+//! (`graspbed gripper init`).
 
 mod actuators;
 mod bodies;
+mod init;
 mod mass;
+pub mod measure;
 mod tcp;
 mod tree;
 
-use std::collections::BTreeMap;
+pub use init::GripperProposal;
+
+use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
 use parry3d::mass_properties::MassProperties;
@@ -325,6 +331,24 @@ impl GripperAsset {
         poses
     }
 
+    /// The finger bodies on each side of the closing axis: `[left, right]` (TCP y < 0, > 0).
+    pub fn finger_sides(&self) -> [Vec<usize>; 2] {
+        [Side::Left, Side::Right].map(|side| {
+            (0..self.bodies.len())
+                .filter(|&b| self.bodies[b].side == Some(side))
+                .collect()
+        })
+    }
+
+    /// The finger pads at the open configuration, in the TCP frame: what `graspbed check`
+    /// prints so that a user can see where the grasp frame sits on the fingers. `None` when
+    /// the rays that find the pads meet no finger.
+    pub fn finger_pads(&self) -> Option<measure::Pads> {
+        let poses = self.body_poses(&self.joint_positions(&self.targets_at(1.0)));
+        let sides = self.finger_sides();
+        measure::Fingers::at(&self.bodies, &poses, [&sides[0], &sides[1]]).pads(&self.tcp)
+    }
+
     /// Largest pad-to-pad opening, m.
     pub fn max_opening(&self) -> f32 {
         self.opening_table.iter().copied().fold(0.0, f32::max)
@@ -360,7 +384,7 @@ struct Compiler<'a> {
     package_roots: BTreeMap<String, PathBuf>,
 }
 
-impl Compiler<'_> {
+impl<'a> Compiler<'a> {
     fn toml_error(&self, field: &str, message: impl Into<String>) -> AssetError {
         AssetError::invalid(self.toml, format!("field '{field}'"), message)
     }
@@ -372,6 +396,18 @@ impl Compiler<'_> {
     /// Compiles the gripper in five stages, each in its own module and each handing plain
     /// data to the next; the first error in that order is the one reported.
     fn compile(&self, name: String) -> Result<GripperAsset, AssetError> {
+        let (asset, link_body) = self.bodies(name)?;
+        tcp::place(self, &link_body, asset)
+    }
+
+    /// The first four stages: the asset with everything but the TCP, the finger sides and
+    /// the opening table, and where each link went (its body and its pose in it). `init`
+    /// measures these bodies to propose the rest.
+    #[allow(clippy::type_complexity)]
+    fn bodies(
+        &self,
+        name: String,
+    ) -> Result<(GripperAsset, HashMap<&'a str, (usize, Pose)>), AssetError> {
         let spec = self.spec;
         let tree = tree::walk(self)?;
         let drives = actuators::drives(self, &tree)?;
@@ -404,7 +440,7 @@ impl Compiler<'_> {
             // What the URDF reader left out comes first: it happened first.
             warnings: self.doc.warnings.iter().cloned().chain(warnings).collect(),
         };
-        tcp::place(self, &placement.link_body, asset)
+        Ok((asset, placement.link_body))
     }
 }
 

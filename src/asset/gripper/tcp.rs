@@ -5,6 +5,7 @@ use std::collections::HashMap;
 
 use rapier3d::math::{Pose, Vector};
 
+use super::measure::Fingers;
 use super::{Compiler, GripperAsset, Side};
 use crate::asset::error::AssetError;
 use crate::asset::pose::rotation_from_rpy;
@@ -93,24 +94,6 @@ pub(super) fn place(
 /// right finger collider.
 fn opening_at(asset: &GripperAsset, t: f32) -> f32 {
     let poses = asset.body_poses(&asset.joint_positions(&asset.targets_at(t)));
-    let poses = &poses;
-    let side_colliders = |side: Side| {
-        asset
-            .bodies
-            .iter()
-            .enumerate()
-            .filter(move |(_, b)| b.side == Some(side))
-            .flat_map(|(i, b)| b.colliders.iter().map(move |(p, s)| (poses[i] * *p, s)))
-            .collect::<Vec<_>>()
-    };
-    let (left, right) = (side_colliders(Side::Left), side_colliders(Side::Right));
-    let mut best = f32::INFINITY;
-    for (pl, sl) in &left {
-        for (pr, sr) in &right {
-            if let Ok(d) = parry3d::query::distance(pl, sl.as_ref(), pr, sr.as_ref()) {
-                best = best.min(d.distance);
-            }
-        }
-    }
-    best
+    let sides = asset.finger_sides();
+    Fingers::at(&asset.bodies, &poses, [&sides[0], &sides[1]]).gap()
 }
