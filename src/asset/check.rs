@@ -300,7 +300,7 @@ impl CheckReport {
             CheckReport::Urdf { links, joints } => {
                 let _ = writeln!(
                     s,
-                    "URDF: {} links, {} joints (add a gripper.toml to simulate it)",
+                    "URDF: {} links, {} joints (add a gripper.toml to simulate it: `graspbed gripper init` proposes one)",
                     links.len(),
                     joints.len()
                 );

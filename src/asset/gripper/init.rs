@@ -243,6 +243,9 @@ impl GripperProposal {
             return Err(touching());
         }
         let [c0, c1] = open_fingers.centres().ok_or_else(touching)?;
+        if (c1 - c0).length() < 1e-6 {
+            return Err(touching());
+        }
         let between = (c0 + c1) / 2.0;
         let guess = (c1 - c0).normalize();
         let mut y = snap(open_fingers.closing_axis(between, guess).unwrap_or(guess));
