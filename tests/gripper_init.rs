@@ -205,6 +205,77 @@ fn a_hand_built_turned_inside_its_base_link_gets_a_turned_tcp_that_holds() {
 }
 
 #[test]
+fn joints_that_move_no_finger_are_left_out_of_actuated() {
+    // As in PR2-like hands: a motor screw (continuous) and a slider that carry no geometry
+    // hang from the palm beside the fingers; they drive nothing a grasp touches.
+    let text = std::fs::read_to_string(repo("robots/parallel_jaw/gripper.urdf")).unwrap();
+    let extra = r#"<link name="motor_screw"/><link name="slider"/>
+  <joint name="motor_screw_joint" type="continuous"><parent link="palm"/><child link="motor_screw"/><axis xyz="0 0 1"/></joint>
+  <joint name="slider_joint" type="prismatic"><parent link="palm"/><child link="slider"/><axis xyz="0 0 1"/><limit lower="-0.01" upper="0.02" effort="5" velocity="1"/></joint>
+</robot>"#;
+    let dir = temp_dir("init-extra-joints");
+    let urdf = dir.join("gripper.urdf");
+    std::fs::write(&urdf, text.replace("</robot>", extra)).unwrap();
+    let p = propose(&urdf);
+    assert_eq!(p.actuated, ["left_finger_joint", "right_finger_joint"]);
+    for joint in ["motor_screw_joint", "slider_joint"] {
+        assert!(
+            p.warnings
+                .iter()
+                .any(|w| w.contains(joint) && w.contains("moves no finger")),
+            "{:?}",
+            p.warnings
+        );
+    }
+    let g = write_and_load(&p, &dir);
+    assert!((g.tcp.translation - Vector::new(0.0, 0.0, 0.09)).length() < 0.002);
+    assert!(holds_a_cylinder_top_down(&g).success);
+}
+
+#[test]
+fn a_missing_effort_gets_the_default_grip_force_with_a_warning() {
+    use graspbed::asset::gripper::init::DEFAULT_GRIP_FORCE;
+    let dir = temp_dir("init-effort");
+    // Prismatic: the force itself.
+    let text = std::fs::read_to_string(repo("robots/parallel_jaw/gripper.urdf")).unwrap();
+    let urdf = dir.join("jaw.urdf");
+    std::fs::write(&urdf, text.replace(r#"effort="15""#, r#"effort="0""#)).unwrap();
+    let p = propose(&urdf);
+    assert_eq!(p.max_effort, [DEFAULT_GRIP_FORCE; 2]);
+    assert!(
+        p.warnings
+            .iter()
+            .any(|w| w.contains("no positive <limit effort>")),
+        "{:?}",
+        p.warnings
+    );
+    // Revolute: the force at the lever arm from the joint axis (x through (0, 0.042, 0.06),
+    // gripper.urdf) to the TCP.
+    let text = std::fs::read_to_string(repo("robots/linkage_2f/gripper.urdf")).unwrap();
+    let linkage = dir.join("linkage");
+    std::fs::create_dir_all(&linkage).unwrap();
+    let urdf = linkage.join("gripper.urdf");
+    std::fs::write(&urdf, text.replace(r#"effort="1.5""#, r#"effort="0""#)).unwrap();
+    for mesh in std::fs::read_dir(repo("robots/linkage_2f/meshes")).unwrap() {
+        let mesh = mesh.unwrap().path();
+        std::fs::create_dir_all(linkage.join("meshes")).unwrap();
+        std::fs::copy(
+            &mesh,
+            linkage.join("meshes").join(mesh.file_name().unwrap()),
+        )
+        .unwrap();
+    }
+    let p = propose(&urdf);
+    let [_, y, z] = p.tcp_xyz;
+    let lever = ((y - 0.042).powi(2) + (z - 0.06).powi(2)).sqrt();
+    assert!(
+        (p.max_effort[0] - DEFAULT_GRIP_FORCE * lever).abs() < 1e-3,
+        "{:?} vs lever {lever}",
+        p.max_effort
+    );
+}
+
+#[test]
 fn proposals_are_deterministic() {
     let urdf = repo("robots/linkage_2f/gripper.urdf");
     let name = Path::new("gripper.urdf");
@@ -249,8 +320,8 @@ fn urdfs_that_are_no_gripper_are_refused_naming_the_file_and_what_is_missing() {
         (
             "continuous.urdf",
             format!(r#"<robot name="r"><link name="palm">{BOX}</link><link name="l">{BOX}</link><link name="r">{BOX}</link>
-              <joint name="spin" type="continuous"><parent link="palm"/><child link="l"/><axis xyz="1 0 0"/></joint>
-              <joint name="jr" type="continuous"><parent link="palm"/><child link="r"/><axis xyz="1 0 0"/><mimic joint="spin"/></joint></robot>"#),
+              <joint name="spin" type="continuous"><origin xyz="0 0.02 0.05"/><parent link="palm"/><child link="l"/><axis xyz="1 0 0"/></joint>
+              <joint name="jr" type="continuous"><origin xyz="0 -0.02 0.05"/><parent link="palm"/><child link="r"/><axis xyz="-1 0 0"/><mimic joint="spin"/></joint></robot>"#),
             "joint 'spin'",
         ),
         ("malformed.urdf", "<robot name=\"r\"><link name=\"a\"></robot>".to_string(), "malformed XML"),

@@ -14,7 +14,7 @@ use rapier3d::math::{Matrix, Pose, Rotation, Vector};
 use urdf_rs::JointType;
 
 use super::measure::{Fingers, Pads};
-use super::{Compiler, GripperAsset, GripperToml, JointKind, TcpToml};
+use super::{Compiler, Drive, GripperAsset, GripperToml, JointKind, TcpToml};
 use crate::asset::error::AssetError;
 use crate::asset::pose::rpy_from_rotation;
 use crate::asset::urdf::UrdfDocument;
@@ -76,28 +76,17 @@ impl GripperProposal {
             )
         });
         let robot = &doc.robot;
-        let mut limits = Vec::new();
-        for &ji in &hand.actuated {
-            let j = &robot.joints[ji];
-            if j.joint_type == JointType::Continuous {
-                return Err(AssetError::invalid(
-                    &doc.path,
-                    doc.element("joint", &j.name),
-                    "a continuous joint has no limits to take `open` and `closed` from: write them into gripper.toml by hand (docs/gripper.md)",
-                ));
-            }
-            let (lo, hi) = (j.limit.lower as f32, j.limit.upper as f32);
-            if hi <= lo {
-                return Err(AssetError::invalid(
-                    &doc.path,
-                    doc.element("joint", &j.name),
-                    format!(
-                        "<limit> lower {lo} .. upper {hi} is not a range: `open` and `closed` cannot be taken from it"
-                    ),
-                ));
-            }
-            limits.push([lo, hi]);
-        }
+        // Each candidate driver's limits (none for a continuous joint); whether they can give
+        // open and closed is asked only of the joints that turn out to move a finger.
+        let limits: Vec<Option<[f32; 2]>> = hand
+            .actuated
+            .iter()
+            .map(|&ji| {
+                let j = &robot.joints[ji];
+                (j.joint_type != JointType::Continuous)
+                    .then_some([j.limit.lower as f32, j.limit.upper as f32])
+            })
+            .collect();
         let names: Vec<String> = hand
             .actuated
             .iter()
@@ -120,23 +109,16 @@ impl GripperProposal {
                 format!("<mimic> followers: {}", followers.join(", "))
             }
         ));
-        if names.len() > 2 {
-            warnings.push(format!(
-                "{} joints of the finger chains mimic no other ({}); all are actuated: if some are passive bars of a linkage, give them a <mimic> or list only the driver in `actuated`",
-                names.len(),
-                names.join(", ")
-            ));
-        }
-
-        // The loader's bodies for a provisional sidecar (open = upper limits); the values
+        // The loader's bodies for a provisional sidecar (every candidate driver actuated,
+        // open = upper limits); the values
         // that matter are measured on them below.
         let base_link = robot.links[hand.base].name.clone();
         let provisional = GripperToml {
             urdf: PathBuf::from(urdf.file_name().unwrap_or_default()),
             base_link: base_link.clone(),
             actuated: names.clone(),
-            open: limits.iter().map(|l| l[1]).collect(),
-            closed: limits.iter().map(|l| l[0]).collect(),
+            open: limits.iter().map(|l| l.map_or(0.0, |l| l[1])).collect(),
+            closed: limits.iter().map(|l| l.map_or(0.0, |l| l[0])).collect(),
             max_effort: Some(vec![1.0; names.len()]),
             finger_links: None,
             friction: None,
@@ -194,12 +176,74 @@ impl GripperProposal {
             Fingers::at(&asset.bodies, &poses, [&sides[0], &sides[1]]).gap()
         };
 
+        // The drivers: the candidates that move a finger, themselves or through a mimic on
+        // its chain. The others (a motor screw, a virtual slider without geometry) are left
+        // to the loader, which holds them at 0.
+        let mut moves_finger = vec![false; names.len()];
+        for &f in &finger_bodies {
+            let mut b = f;
+            while let Some(j) = &asset.bodies[b].joint {
+                if let Drive::Actuator(i) | Drive::Mimic { actuator: i, .. } = j.drive {
+                    moves_finger[i] = true;
+                }
+                b = j.parent;
+            }
+        }
+        let drivers: Vec<usize> = (0..names.len()).filter(|&i| moves_finger[i]).collect();
+        if drivers.is_empty() {
+            return Err(invalid(
+                format!("link '{base_link}'"),
+                "no joint below this link moves the finger links".into(),
+            ));
+        }
+        let held: Vec<f32> = limits
+            .iter()
+            .map(|l| l.map_or(0.0, |[lo, hi]| 0.0f32.clamp(lo, hi.max(lo))))
+            .collect();
+        for i in (0..names.len()).filter(|i| !moves_finger[*i]) {
+            warnings.push(format!(
+                "joint `{}` moves no finger link: it is left out of `actuated` (the loader holds it at {})",
+                names[i], held[i]
+            ));
+            asset.actuators[i].open = held[i];
+            asset.actuators[i].closed = held[i];
+        }
+        let mut driver_limits = Vec::new();
+        for &i in &drivers {
+            let element = doc.element("joint", &names[i]);
+            let Some([lo, hi]) = limits[i] else {
+                return Err(invalid(
+                    element,
+                    "a continuous joint has no limits to take `open` and `closed` from: write them into gripper.toml by hand (docs/gripper.md)".into(),
+                ));
+            };
+            if hi <= lo {
+                return Err(invalid(
+                    element,
+                    format!(
+                        "<limit> lower {lo} .. upper {hi} is not a range: `open` and `closed` cannot be taken from it"
+                    ),
+                ));
+            }
+            driver_limits.push((i, lo, hi));
+        }
+        if drivers.len() > 2 {
+            warnings.push(format!(
+                "{} joints of the finger chains mimic no other ({}); all are actuated: if some are passive bars of a linkage, give them a <mimic> or list only the driver in `actuated`",
+                drivers.len(),
+                drivers.iter().map(|&i| names[i].as_str()).collect::<Vec<_>>().join(", ")
+            ));
+        }
+
         // Open and closed: the end of each limit where the pads are farther apart, the other
-        // actuators held mid-range.
+        // drivers held mid-range.
         let mut open = Vec::new();
         let mut closed = Vec::new();
-        let middle: Vec<f32> = limits.iter().map(|l| (l[0] + l[1]) / 2.0).collect();
-        for (i, &[lo, hi]) in limits.iter().enumerate() {
+        let mut middle = held.clone();
+        for &(i, lo, hi) in &driver_limits {
+            middle[i] = (lo + hi) / 2.0;
+        }
+        for &(i, lo, hi) in &driver_limits {
             let at = |q: f32| {
                 let mut targets = middle.clone();
                 targets[i] = q;
@@ -222,10 +266,8 @@ impl GripperProposal {
             ));
             open.push(o);
             closed.push(c);
-        }
-        for (a, (&o, &c)) in asset.actuators.iter_mut().zip(open.iter().zip(&closed)) {
-            a.open = o;
-            a.closed = c;
+            asset.actuators[i].open = o;
+            asset.actuators[i].closed = c;
         }
 
         // The TCP. The closing axis: first the line joining the two sides' centres at the
@@ -298,7 +340,7 @@ impl GripperProposal {
         // Efforts: the URDF's, else a documented default.
         let tcp_point = Vector::from(tcp_xyz);
         let mut max_effort = Vec::new();
-        for a in &asset.actuators {
+        for a in drivers.iter().map(|&i| &asset.actuators[i]) {
             let joint = asset.bodies[a.body].joint.as_ref();
             let effort = joint.map_or(0.0, |j| j.effort);
             if effort > 0.0 {
@@ -340,7 +382,7 @@ impl GripperProposal {
         let mut proposal = GripperProposal {
             urdf: doc.path.clone(),
             base_link,
-            actuated: names,
+            actuated: drivers.iter().map(|&i| names[i].clone()).collect(),
             open,
             closed,
             max_effort,

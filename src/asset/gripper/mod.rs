@@ -15,7 +15,7 @@
 
 mod actuators;
 mod bodies;
-mod init;
+pub mod init;
 mod mass;
 pub mod measure;
 mod tcp;
