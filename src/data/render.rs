@@ -167,6 +167,21 @@ pub fn partial_cloud(frame: &DepthFrame, object: &ObjectAsset, n: usize, seed: u
         .sample(n, SamplingMethod::Farthest, seed)
 }
 
+/// The view of `options` of `object` standing in its rest pose on the table (noise applied):
+/// what `graspbed render` writes and `graspbed.render` returns as arrays. An object no pixel
+/// sees is an error ([`RenderCommandError::NotInView`]).
+pub fn object_view(
+    object: &Arc<ObjectAsset>,
+    options: &RenderOptions,
+) -> Result<DepthFrame, RenderCommandError> {
+    let world = object_at_rest(object.clone());
+    let frame = render_view(&world, options, &MeshBvhCache::new())?;
+    if frame.object_pixel_count(0) == 0 {
+        return Err(RenderCommandError::NotInView);
+    }
+    Ok(frame)
+}
+
 /// Renders `object` as `options` say and writes `out` in the format its extension names.
 pub fn render_object(
     object: &Path,
@@ -198,13 +213,8 @@ pub fn render_object(
         });
     };
     let asset = Arc::new(ObjectAsset::load(object)?);
-    let world = object_at_rest(asset.clone());
-    let cache = MeshBvhCache::new();
-    let frame = render_view(&world, options, &cache)?;
+    let frame = object_view(&asset, options)?;
     let object_pixels = frame.object_pixel_count(0);
-    if object_pixels == 0 {
-        return Err(RenderCommandError::NotInView);
-    }
     let write_err = |e: &dyn std::fmt::Display| RenderCommandError::Write {
         path: out.to_path_buf(),
         message: e.to_string(),

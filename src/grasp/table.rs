@@ -17,13 +17,18 @@ pub fn trial_on_table(
 ) -> Result<TrialOutcome, AssetError> {
     let gripper = Arc::new(GripperAsset::load(gripper)?);
     let object = Arc::new(ObjectAsset::load(object)?);
+    Ok(trial_on_table_of(&gripper, &object, grasp, config, seed))
+}
+
+/// [`trial_on_table`] with assets already loaded (the Python package's `graspbed.trial`
+/// loads a gripper and an object once for many grasps).
+pub fn trial_on_table_of(
+    gripper: &Arc<GripperAsset>,
+    object: &Arc<ObjectAsset>,
+    grasp: &Grasp,
+    config: &TrialConfig,
+    seed: u64,
+) -> TrialOutcome {
     let pose = object.rest_pose(0.0, 0.0, 0.0);
-    Ok(run_trial(
-        &gripper,
-        &[(object, pose)],
-        0,
-        grasp,
-        config,
-        seed,
-    ))
+    run_trial(gripper, &[(object.clone(), pose)], 0, grasp, config, seed)
 }

@@ -57,6 +57,20 @@ impl DepthFrame {
             .collect()
     }
 
+    /// What each pixel saw, row-major, as one integer: -1 nothing, 0 the table, `i + 1`
+    /// object `i`, -2 the gripper (the segmentation image of `graspbed.render`).
+    pub fn segmentation(&self) -> Vec<i32> {
+        self.pixels
+            .iter()
+            .map(|p| match p.map(|h| h.target) {
+                None => -1,
+                Some(HitTarget::Table) => 0,
+                Some(HitTarget::Object(i)) => i as i32 + 1,
+                Some(HitTarget::Gripper { .. }) => -2,
+            })
+            .collect()
+    }
+
     /// The pixels that saw object `index`, as a cloud in the world frame, with normals and
     /// the object's ground-truth labels interpolated at each hit (empty labels if the object
     /// has none).

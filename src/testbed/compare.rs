@@ -10,10 +10,13 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use std::sync::Arc;
+
+use super::episode::ScenarioAssets;
 use super::runner::{
-    Cell, CellKey, CellResult, CellSummary, ModelPool, RunPlan, TrialStats, load_scenarios,
-    run_cells,
+    Cell, CellKey, CellResult, CellSummary, ModelPool, RunPlan, TrialStats, run_cells,
 };
+use super::scenario::Scenario;
 use crate::io::write_atomic;
 use crate::progress::{Cancelled, Progress};
 use crate::shard::Shard;
@@ -91,16 +94,29 @@ pub fn run_comparison(
     options: &CompareOptions,
     progress: &dyn Progress,
 ) -> Result<ComparisonPart, CompareError> {
-    if options.policies.is_empty() {
-        return Err(CompareError::Input("name at least one policy".into()));
-    }
-    if options.trials == 0 {
-        return Err(CompareError::Input(
-            "run at least one trial per cell".into(),
-        ));
-    }
-    let scenarios = load_scenarios(&options.scenarios)?;
-    let mut models = ModelPool::default();
+    check_options(options)?;
+    let scenarios = options
+        .scenarios
+        .iter()
+        .map(|f| Scenario::load(f))
+        .collect::<Result<Vec<_>, _>>()?;
+    run_comparison_of(scenarios, options, &mut ModelPool::default(), progress)
+}
+
+/// Runs a comparison of scenarios given as values (loaded or built in code) instead of
+/// `options.scenarios`, taking models from `models` first (see [`ModelPool::insert`]): how a
+/// caller compares models that have no SPEC string.
+pub fn run_comparison_of(
+    scenarios: Vec<Scenario>,
+    options: &CompareOptions,
+    models: &mut ModelPool,
+    progress: &dyn Progress,
+) -> Result<ComparisonPart, CompareError> {
+    check_options(options)?;
+    let scenarios = scenarios
+        .into_iter()
+        .map(|s| ScenarioAssets::load(s).map(Arc::new))
+        .collect::<Result<Vec<_>, _>>()?;
     let mut cell_lists = Vec::new();
     for a in &scenarios {
         let s = &a.scenario;
@@ -112,7 +128,7 @@ pub fn run_comparison(
         let mut cells = Vec::new();
         for p in &options.policies {
             for m in &specs {
-                cells.push(Cell::new(s, p, m, &mut models)?);
+                cells.push(Cell::new(s, p, m, models)?);
             }
         }
         cell_lists.push(cells);
@@ -152,6 +168,19 @@ pub fn run_comparison(
         shard: options.shard.map_or([0, 1], |s| [s.index, s.count]),
         cells: out,
     })
+}
+
+/// The options every comparison needs: a policy and a trial.
+fn check_options(options: &CompareOptions) -> Result<(), CompareError> {
+    if options.policies.is_empty() {
+        return Err(CompareError::Input("name at least one policy".into()));
+    }
+    if options.trials == 0 {
+        return Err(CompareError::Input(
+            "run at least one trial per cell".into(),
+        ));
+    }
+    Ok(())
 }
 
 /// What a comparison keeps of a scenario's cell results.

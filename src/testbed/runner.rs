@@ -337,6 +337,12 @@ pub struct ModelPool {
 }
 
 impl ModelPool {
+    /// Makes `name` select `model`: an in-process model with no SPEC string (a Python
+    /// callable, a model built in code) then runs wherever a SPEC is taken, by that name.
+    pub fn insert(&mut self, name: &str, model: Model) {
+        self.models.insert(name.to_string(), model);
+    }
+
     /// The model of `spec`, started on first use.
     pub fn get(&mut self, spec: &str) -> Result<Model, String> {
         if let Some(m) = self.models.get(spec) {
@@ -480,6 +486,17 @@ pub fn run_scenarios_of(
     options: &RunOptions,
     progress: &dyn Progress,
 ) -> Result<ScenarioRun, RunError> {
+    run_scenarios_in(scenarios, options, &mut ModelPool::default(), progress)
+}
+
+/// Runs scenarios as [`run_scenarios_of`] does, taking models from `models` first: a model
+/// put there with [`ModelPool::insert`] runs when `options.model` (or a scenario) names it.
+pub fn run_scenarios_in(
+    scenarios: Vec<Scenario>,
+    options: &RunOptions,
+    models: &mut ModelPool,
+    progress: &dyn Progress,
+) -> Result<ScenarioRun, RunError> {
     let scenarios = scenarios
         .into_iter()
         .map(|mut s| {
@@ -492,7 +509,6 @@ pub fn run_scenarios_of(
             ScenarioAssets::load(s).map(Arc::new)
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let mut models = ModelPool::default();
     let mut all_cells = Vec::new();
     let mut reports = Vec::new();
     for assets in &scenarios {
@@ -506,7 +522,7 @@ pub fn run_scenarios_of(
             .clone()
             .unwrap_or_else(|| s.model.value.clone());
         let judged = policy == s.policy.value && spec == s.model.value;
-        let cells = vec![Cell::new(s, &policy, &spec, &mut models)?];
+        let cells = vec![Cell::new(s, &policy, &spec, models)?];
         progress.start(&s.name, s.trials * cells.len());
         let results = run_cells(
             &RunPlan {

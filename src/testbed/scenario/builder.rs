@@ -127,6 +127,38 @@ impl ScenarioBuilder {
         }
     }
 
+    /// A scenario from the fields of a scenario file given as a TOML table (`name`,
+    /// `gripper`, `instruction`, `object = [...]`, `camera = [...]`, `sensor = {...}`, ...):
+    /// how a caller that holds the fields as data (the Python package's
+    /// `graspbed.Scenario(**fields)`) builds one. A missing or wrong field is reported by
+    /// [`ScenarioBuilder::build`] as it would be for a file.
+    pub fn from_fields(mut fields: Table) -> ScenarioBuilder {
+        let mut list = |key: &str| match fields.remove(key) {
+            Some(Value::Array(items)) => items,
+            Some(other) => vec![other],
+            None => Vec::new(),
+        };
+        let objects = list("object");
+        let cameras = list("camera");
+        let sensor = match fields.remove("sensor") {
+            Some(Value::Table(t)) => t,
+            Some(other) => {
+                // Not a table: left for the parser to reject with its own message.
+                fields.insert("sensor".into(), other);
+                Table::new()
+            }
+            None => Table::new(),
+        };
+        ScenarioBuilder {
+            table: fields,
+            objects,
+            cameras,
+            sensor,
+            base: PathBuf::new(),
+            error: None,
+        }
+    }
+
     fn set(mut self, key: &str, value: Value) -> ScenarioBuilder {
         self.table.insert(key.into(), value);
         self

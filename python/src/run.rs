@@ -1,0 +1,117 @@
+//! `graspbed.run` and `graspbed.compare`: the library's runner and comparison on scenarios
+//! given as values, with models given as SPEC strings or Python callables. The results come
+//! back as the JSON text of report.json and compare.json (the Python side wraps them as
+//! `graspbed.Report` and `graspbed.ComparisonReport`).
+
+use std::time::Duration;
+
+use graspbed::testbed::compare::{CompareOptions, Comparison, run_comparison_of};
+use graspbed::testbed::runner::{ModelPool, RunOptions, run_scenarios_in};
+use pyo3::prelude::*;
+
+use crate::calls::long_call;
+use crate::models::ModelArg;
+use crate::scenario::scenarios_arg;
+use crate::{errors, json};
+
+fn timeout(seconds: f64) -> PyResult<Duration> {
+    if seconds.is_finite() && seconds > 0.0 {
+        Ok(Duration::from_secs_f64(seconds))
+    } else {
+        Err(errors::argument(format!(
+            "model_timeout must be a positive number of seconds, got {seconds}"
+        )))
+    }
+}
+
+/// Puts the model into the pool (a SPEC is started here, once, so a bad one is a
+/// `graspbed.ModelError` before any trial); returns the name runs select it by.
+fn pooled(models: &mut ModelPool, arg: ModelArg) -> PyResult<String> {
+    match arg {
+        ModelArg::Spec(s) => {
+            models.get(&s).map_err(errors::model)?;
+            Ok(s)
+        }
+        ModelArg::InProcess(name, model) => {
+            models.insert(&name, model);
+            Ok(name)
+        }
+    }
+}
+
+/// Runs scenarios; returns (report.json text, the summary table).
+#[pyfunction]
+#[pyo3(signature = (scenarios, model=None, policy=None, trials=None, seed=None, threads=None,
+                    model_timeout=30.0))]
+#[allow(clippy::too_many_arguments)]
+pub fn run(
+    py: Python<'_>,
+    scenarios: &Bound<'_, PyAny>,
+    model: Option<&Bound<'_, PyAny>>,
+    policy: Option<String>,
+    trials: Option<usize>,
+    seed: Option<u64>,
+    threads: Option<usize>,
+    model_timeout: f64,
+) -> PyResult<(String, String)> {
+    let scenarios = scenarios_arg(scenarios)?;
+    let timeout = timeout(model_timeout)?;
+    let mut models = ModelPool::default();
+    let model = model
+        .map(|m| ModelArg::from_py(m, timeout))
+        .transpose()?
+        .map(|m| pooled(&mut models, m))
+        .transpose()?;
+    let options = RunOptions {
+        trials,
+        seed,
+        model,
+        policy,
+    };
+    long_call(py, "trials", threads, move |progress| {
+        let run =
+            run_scenarios_in(scenarios, &options, &mut models, progress).map_err(errors::run)?;
+        Ok((json::to_text(&run.report)?, run.report.table()))
+    })
+}
+
+/// Compares policies x models on scenarios; returns (compare.json text, the per-trial
+/// records as JSON text, the table).
+#[pyfunction]
+#[pyo3(signature = (scenarios, policies, models=None, trials=graspbed::testbed::compare::DEFAULT_TRIALS,
+                    threads=None, model_timeout=30.0))]
+pub fn compare(
+    py: Python<'_>,
+    scenarios: &Bound<'_, PyAny>,
+    policies: Vec<String>,
+    models: Option<Vec<Bound<'_, PyAny>>>,
+    trials: usize,
+    threads: Option<usize>,
+    model_timeout: f64,
+) -> PyResult<(String, String, String)> {
+    let scenarios = scenarios_arg(scenarios)?;
+    let timeout = timeout(model_timeout)?;
+    let mut pool = ModelPool::default();
+    let mut names = Vec::new();
+    for m in models.unwrap_or_default() {
+        let arg = ModelArg::from_py(&m, timeout)?;
+        names.push(pooled(&mut pool, arg)?);
+    }
+    let options = CompareOptions {
+        scenarios: Vec::new(),
+        policies,
+        models: names,
+        trials,
+        shard: None,
+    };
+    long_call(py, "trials", threads, move |progress| {
+        let part =
+            run_comparison_of(scenarios, &options, &mut pool, progress).map_err(errors::compare)?;
+        let comparison = Comparison::of(&part);
+        Ok((
+            json::to_text(&comparison)?,
+            json::to_text(&part.cells)?,
+            comparison.table(),
+        ))
+    })
+}
