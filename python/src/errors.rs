@@ -122,3 +122,8 @@ pub fn compare(e: LibCompareError) -> PyErr {
         e => CompareError::new_err(e.to_string()),
     }
 }
+
+/// A view that cannot be rendered, in words.
+pub fn render_message(message: String) -> PyErr {
+    RenderError::new_err(message)
+}

@@ -6,6 +6,7 @@
 mod assets;
 mod calls;
 mod cli;
+mod env;
 mod errors;
 mod json;
 mod models;
@@ -28,6 +29,7 @@ fn _graspbed(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<assets::Object>()?;
     m.add_class::<scenario::Scenario>()?;
     m.add_class::<models::Batched>()?;
+    m.add_class::<env::Episodes>()?;
     m.add_function(wrap_pyfunction!(assets::load_gripper, m)?)?;
     m.add_function(wrap_pyfunction!(assets::load_object, m)?)?;
     m.add_function(wrap_pyfunction!(single::render, m)?)?;

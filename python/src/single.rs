@@ -17,7 +17,7 @@ use crate::calls::long_call;
 use crate::{errors, json};
 
 /// An (rows, cols) array of `values`.
-fn array2<'py, T: numpy::Element>(
+pub fn array2<'py, T: numpy::Element>(
     py: Python<'py>,
     rows: usize,
     cols: usize,
@@ -29,7 +29,10 @@ fn array2<'py, T: numpy::Element>(
 }
 
 /// Rows of fixed width as an (N, W) array.
-fn rows<'py, const W: usize>(py: Python<'py>, rows: &[[f32; W]]) -> PyResult<Bound<'py, PyAny>> {
+pub fn rows<'py, const W: usize>(
+    py: Python<'py>,
+    rows: &[[f32; W]],
+) -> PyResult<Bound<'py, PyAny>> {
     let flat: Vec<f32> = rows.iter().flatten().copied().collect();
     array2(py, rows.len(), W, flat)
 }

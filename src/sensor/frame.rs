@@ -57,6 +57,32 @@ impl DepthFrame {
             .collect()
     }
 
+    /// Z-depth per pixel of `full`'s whole image, m (0 where there is no return), for a frame
+    /// taken by a window of `full` ([`Camera::window`], as `render_noisy_near` returns):
+    /// the window's pixels at their place, no return elsewhere.
+    pub fn depth_image_in(&self, full: &Camera) -> Vec<f32> {
+        let (k, w) = (full.intrinsics, self.camera.intrinsics);
+        let (u0, v0) = (
+            (k.cx - w.cx).round() as usize,
+            (k.cy - w.cy).round() as usize,
+        );
+        let (width, height) = (k.width as usize, k.height as usize);
+        let mut image = vec![0.0; width * height];
+        for (j, row) in self
+            .depth_image()
+            .chunks(w.width.max(1) as usize)
+            .enumerate()
+        {
+            for (i, &d) in row.iter().enumerate() {
+                let (u, v) = (u0 + i, v0 + j);
+                if u < width && v < height {
+                    image[v * width + u] = d;
+                }
+            }
+        }
+        image
+    }
+
     /// What each pixel saw, row-major, as one integer: -1 nothing, 0 the table, `i + 1`
     /// object `i`, -2 the gripper (the segmentation image of `graspbed.render`).
     pub fn segmentation(&self) -> Vec<i32> {

@@ -22,8 +22,8 @@ use crate::grasp::score::{
     TaskFailure, TaskScore, score_outcome, score_unexecuted, touching_contacts,
 };
 use crate::grasp::{
-    CameraView, GraspPolicy, GripperGeometry, Observation, PlannedGrasp, TrialConfig, TrialOutcome,
-    execute_grasp,
+    CameraView, Grasp, GraspPolicy, GripperGeometry, Observation, PlannedGrasp, TrialConfig,
+    TrialOutcome, execute_grasp,
 };
 use crate::seed::derive_seed;
 use crate::sensor::render::{MeshBvhCache, RenderScene};
@@ -367,8 +367,58 @@ fn episode(
         }
     };
 
-    let t = Instant::now();
     let best = planned[0].clone();
+    let scene = Scene {
+        index,
+        seed,
+        poses,
+        world,
+        observed,
+    };
+    finish(
+        assets,
+        scene,
+        best,
+        planned.len(),
+        Some(&scores),
+        timings,
+        start,
+        capture,
+    )
+}
+
+/// A trial's scene: placed, settled and seen.
+struct Scene {
+    index: usize,
+    seed: u64,
+    poses: Vec<Pose>,
+    world: World,
+    observed: Observed,
+}
+
+/// Executes `best` (one of `candidates` grasps proposed) in the scene, scores it against the
+/// task (and against `scores`, the model's, when there are some) and records the trial.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    assets: &ScenarioAssets,
+    scene: Scene,
+    best: PlannedGrasp,
+    candidates: usize,
+    scores: Option<&[f32]>,
+    mut timings: Timings,
+    start: Instant,
+    capture: bool,
+) -> (TrialRecord, Option<Capture>) {
+    let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
+    let Scene {
+        index,
+        seed,
+        poses,
+        world,
+        observed,
+    } = scene;
+    let s = &assets.scenario;
+    let t = Instant::now();
     let target = s.target;
     let observed_pose = world.object_pose(target);
     let outcome = execute_grasp(
@@ -401,7 +451,7 @@ fn episode(
     // 2 cm (contacts on parts no camera saw have no prediction).
     let predicted = |p: [f32; 3]| {
         let w = observed_pose.transform_point(Vector::from(p));
-        nearest(&observed.cloud.points, w, 0.02).map(|i| scores[i])
+        scores.and_then(|scores| nearest(&observed.cloud.points, w, 0.02).map(|i| scores[i]))
     };
     let object = &assets.objects[target];
     let score = score_outcome(
@@ -445,7 +495,7 @@ fn episode(
             .points
             .iter()
             .copied()
-            .zip(scores.iter().copied())
+            .zip(scores.unwrap_or_default().iter().copied())
             .collect(),
         grasp: Some(best.clone()),
         contacts: touching_contacts(&outcome)
@@ -464,7 +514,7 @@ fn episode(
         observed_points: observed.observed,
         executed: Some(ExecutedGrasp {
             planned: best,
-            candidates: planned.len(),
+            candidates,
             outcome,
             quality,
             planned_quality,
@@ -478,6 +528,112 @@ fn episode(
         },
     };
     (record, capture)
+}
+
+/// A trial's scene, settled and seen by the scenario's cameras (with their depth frames),
+/// waiting for a grasp chosen outside graspbed's policies: what the Python package's
+/// `graspbed.env.GraspEnv` observes before its `step`. [`execute_view`] executes a grasp in it
+/// and records the trial as [`run_episode`] does (no model: no predicted hit).
+pub struct TrialView {
+    scene: Scene,
+    timings: Timings,
+    start: Instant,
+}
+
+impl TrialView {
+    /// The trial's index in its scenario.
+    pub fn index(&self) -> usize {
+        self.scene.index
+    }
+
+    /// The trial's seed.
+    pub fn seed(&self) -> u64 {
+        self.scene.seed
+    }
+
+    /// The target's sampled points, world frame (as a model's input before normalising).
+    pub fn points(&self) -> &[[f32; 3]] {
+        &self.scene.observed.cloud.points
+    }
+
+    /// Their unit normals.
+    pub fn normals(&self) -> &[[f32; 3]] {
+        &self.scene.observed.cloud.normals
+    }
+
+    /// Each camera with its depth frame.
+    pub fn cameras(&self) -> &[CameraView] {
+        &self.scene.observed.cameras
+    }
+}
+
+/// Places, settles and renders trial `index` of the scenario (the same scene every policy
+/// sees in that trial); an error when the cameras see none of the target.
+pub fn view_trial(assets: &ScenarioAssets, index: usize) -> Result<TrialView, String> {
+    let start = Instant::now();
+    let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
+    let seed = trial_seed(&assets.scenario, index);
+    let mut timings = Timings::default();
+    let t = Instant::now();
+    let poses = place_objects(assets, seed);
+    let world = settled_world(assets, &poses, None);
+    timings.scene_ms = ms(t);
+    let t = Instant::now();
+    let observed = crate::panic::catch(|| observe(assets, &world, seed, false, true))
+        .map_err(|m| format!("rendering trial {index} panicked: {m}"))??;
+    timings.render_ms = ms(t);
+    if observed.cloud.is_empty() {
+        return Err(format!("trial {index}: the cameras see none of the target"));
+    }
+    Ok(TrialView {
+        scene: Scene {
+            index,
+            seed,
+            poses,
+            world,
+            observed,
+        },
+        timings,
+        start,
+    })
+}
+
+/// Executes `grasp` in the scene of `view` and records the trial (a panic is recorded as
+/// `Crashed`, as in [`run_episode`]).
+pub fn execute_view(assets: &ScenarioAssets, view: TrialView, grasp: Grasp) -> TrialRecord {
+    let (index, seed, start) = (view.scene.index, view.scene.seed, view.start);
+    let planned = PlannedGrasp {
+        grasp,
+        contacts: None,
+        contact_normals: None,
+        rank_score: 0.0,
+    };
+    crate::panic::catch(|| {
+        finish(
+            assets,
+            view.scene,
+            planned,
+            1,
+            None,
+            view.timings,
+            start,
+            false,
+        )
+        .0
+    })
+    .unwrap_or_else(|message| {
+        TrialRecord::unexecuted(
+            index,
+            seed,
+            TaskFailure::Crashed,
+            format!("the trial panicked: {message}"),
+            0,
+            Timings {
+                total_ms: start.elapsed().as_secs_f64() * 1e3,
+                ..Timings::default()
+            },
+        )
+    })
 }
 
 /// The index of the point nearest to `p` within `radius`.
