@@ -21,6 +21,10 @@ rm -f "$wheels"/graspbed-*.whl
 "$venv/bin/maturin" build --release --manifest-path python/Cargo.toml --out "$wheels" --quiet
 "$venv/bin/python3" -m pip install --quiet --disable-pip-version-check --force-reinstall \
     --no-deps "$wheels"/graspbed-*.whl
+# The wheel's console script comes first on PATH: tests that drive the graspbed command find
+# it even where `cargo build --release` never ran.
+PATH="$root/$venv/bin:$PATH"
+export PATH
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 cd "$tmp"

@@ -232,15 +232,43 @@ fn joints_that_move_no_finger_are_left_out_of_actuated() {
     assert!(holds_a_cylinder_top_down(&g).success);
 }
 
+/// A copy of a shipped gripper's URDF (with its meshes folder) in `dir` with `from`
+/// replaced by `to`.
+fn shipped_urdf_with(dir: &Path, gripper: &str, from: &str, to: &str) -> PathBuf {
+    let src = repo(&format!("robots/{gripper}"));
+    let copy = dir.join(gripper);
+    std::fs::create_dir_all(copy.join("meshes")).unwrap();
+    let text = std::fs::read_to_string(src.join("gripper.urdf")).unwrap();
+    assert!(text.contains(from), "{gripper}: no {from}");
+    let urdf = copy.join("gripper.urdf");
+    std::fs::write(&urdf, text.replace(from, to)).unwrap();
+    if let Ok(meshes) = std::fs::read_dir(src.join("meshes")) {
+        for mesh in meshes {
+            let mesh = mesh.unwrap().path();
+            std::fs::copy(&mesh, copy.join("meshes").join(mesh.file_name().unwrap())).unwrap();
+        }
+    }
+    urdf
+}
+
+/// The lever arm of linkage_2f's finger_joint (axis x through (0, 0.042, 0.06), gripper.urdf)
+/// to the proposed TCP.
+fn linkage_lever(p: &GripperProposal) -> f32 {
+    let [_, y, z] = p.tcp_xyz;
+    ((y - 0.042).powi(2) + (z - 0.06).powi(2)).sqrt()
+}
+
 #[test]
 fn a_missing_effort_gets_the_default_grip_force_with_a_warning() {
     use graspbed::asset::gripper::init::DEFAULT_GRIP_FORCE;
     let dir = temp_dir("init-effort");
     // Prismatic: the force itself.
-    let text = std::fs::read_to_string(repo("robots/parallel_jaw/gripper.urdf")).unwrap();
-    let urdf = dir.join("jaw.urdf");
-    std::fs::write(&urdf, text.replace(r#"effort="15""#, r#"effort="0""#)).unwrap();
-    let p = propose(&urdf);
+    let p = propose(&shipped_urdf_with(
+        &dir,
+        "parallel_jaw",
+        r#"effort="15""#,
+        r#"effort="0""#,
+    ));
     assert_eq!(p.max_effort, [DEFAULT_GRIP_FORCE; 2]);
     assert!(
         p.warnings
@@ -249,30 +277,55 @@ fn a_missing_effort_gets_the_default_grip_force_with_a_warning() {
         "{:?}",
         p.warnings
     );
-    // Revolute: the force at the lever arm from the joint axis (x through (0, 0.042, 0.06),
-    // gripper.urdf) to the TCP.
-    let text = std::fs::read_to_string(repo("robots/linkage_2f/gripper.urdf")).unwrap();
-    let linkage = dir.join("linkage");
-    std::fs::create_dir_all(&linkage).unwrap();
-    let urdf = linkage.join("gripper.urdf");
-    std::fs::write(&urdf, text.replace(r#"effort="1.5""#, r#"effort="0""#)).unwrap();
-    for mesh in std::fs::read_dir(repo("robots/linkage_2f/meshes")).unwrap() {
-        let mesh = mesh.unwrap().path();
-        std::fs::create_dir_all(linkage.join("meshes")).unwrap();
-        std::fs::copy(
-            &mesh,
-            linkage.join("meshes").join(mesh.file_name().unwrap()),
-        )
-        .unwrap();
-    }
-    let p = propose(&urdf);
-    let [_, y, z] = p.tcp_xyz;
-    let lever = ((y - 0.042).powi(2) + (z - 0.06).powi(2)).sqrt();
+    // Revolute: the force at the lever arm from the joint axis to the TCP.
+    let p = propose(&shipped_urdf_with(
+        &dir,
+        "linkage_2f",
+        r#"effort="1.5""#,
+        r#"effort="0""#,
+    ));
+    let lever = linkage_lever(&p);
     assert!(
         (p.max_effort[0] - DEFAULT_GRIP_FORCE * lever).abs() < 1e-3,
         "{:?} vs lever {lever}",
         p.max_effort
     );
+}
+
+#[test]
+fn a_placeholder_effort_gets_the_default_grip_force_with_a_warning() {
+    // Description packages write 1000 to mean "unlimited" (a Robotiq 2F-85 URDF does, for a
+    // revolute joint: 1000 N*m); taken as a force it crushes and throws the object.
+    use graspbed::asset::gripper::init::{DEFAULT_GRIP_FORCE, MAX_PLAUSIBLE_GRIP_FORCE};
+    let dir = temp_dir("init-placeholder");
+    let urdf = shipped_urdf_with(&dir, "linkage_2f", r#"effort="1.5""#, r#"effort="1000""#);
+    let p = propose(&urdf);
+    let lever = linkage_lever(&p);
+    assert!(
+        (p.max_effort[0] - DEFAULT_GRIP_FORCE * lever).abs() < 1e-3,
+        "{:?} vs lever {lever}",
+        p.max_effort
+    );
+    assert!(
+        p.warnings
+            .iter()
+            .any(|w| w.contains("effort=\"1000") && w.contains("placeholder")),
+        "{:?}",
+        p.warnings
+    );
+    // ... and the hand it proposes holds (its loops closed by the loader).
+    let g = write_and_load(&p, urdf.parent().unwrap());
+    let outcome = holds_a_cylinder_top_down(&g);
+    assert!(outcome.success, "{outcome:?}");
+    // A plausible force is kept as written: 200 N on a slider.
+    let p = propose(&shipped_urdf_with(
+        &dir,
+        "parallel_jaw",
+        r#"effort="15""#,
+        r#"effort="200""#,
+    ));
+    assert_eq!(p.max_effort, [200.0; 2]);
+    assert!(200.0 < MAX_PLAUSIBLE_GRIP_FORCE);
 }
 
 #[test]
@@ -394,6 +447,28 @@ fn the_command_writes_a_sidecar_that_check_accepts_and_refuses_to_overwrite_it()
     let printed: toml::Table = toml::from_str(&String::from_utf8_lossy(&o.stdout)).unwrap();
     assert_eq!(printed["urdf"].as_str(), Some("gripper.urdf"));
     assert_eq!(printed["base_link"].as_str(), Some("palm"));
+
+    // A sidecar under another name, as `init` suggests: check reads it by its keys.
+    let named = dir.join("franka.toml");
+    let o = run(&[
+        "gripper",
+        "init",
+        "robots/franka_like/gripper.urdf",
+        "--out",
+        named.to_str().unwrap(),
+    ]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("next: graspbed check"));
+    let c = run(&["check", named.to_str().unwrap()]);
+    assert!(c.status.success(), "{}", String::from_utf8_lossy(&c.stderr));
+    assert!(String::from_utf8_lossy(&c.stdout).contains("TCP in link `hand`"));
+    let other = dir.join("other.toml");
+    std::fs::write(&other, "name = \"x\"\n").unwrap();
+    let c = run(&["check", other.to_str().unwrap()]);
+    let e = String::from_utf8_lossy(&c.stderr);
+    assert!(
+        !c.status.success() && e.contains("other.toml") && e.contains("`urdf`"),
+        "{e}"
+    );
 
     // Bad input: one message naming the file, exit status 1, no panic.
     let o = run(&["gripper", "init", "tests/fixtures/bad/malformed.urdf"]);

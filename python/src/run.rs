@@ -33,8 +33,16 @@ fn pooled(models: &mut ModelPool, arg: ModelArg) -> PyResult<String> {
             Ok(s)
         }
         ModelArg::InProcess(name, model) => {
-            models.insert(&name, model);
-            Ok(name)
+            // Two callables of one __name__ (two lambdas) are two models, told apart by a
+            // suffix in the report, not one replacing the other in the pool.
+            let mut unique = name.clone();
+            let mut k = 2;
+            while models.contains(&unique) {
+                unique = format!("{name}#{k}");
+                k += 1;
+            }
+            models.insert(&unique, model);
+            Ok(unique)
         }
     }
 }

@@ -112,3 +112,23 @@ def test_a_batch_model_that_fails_fails_its_batch_only(scenario):
                           model=graspbed.batched(batch, max_batch=4, max_wait_ms=1))
     for failure, error in errors_of(report):
         assert failure == "ModelError" and "returned 0 results for 1 clouds" in error
+
+
+def test_two_callables_of_one_name_are_two_models_in_a_comparison(scenario):
+    # Two lambdas share the __name__ "<lambda>": each keeps its own cell, told apart by a
+    # suffix, and each cell runs its own function.
+    calls = {"first": 0, "second": 0}
+
+    def counting(key):
+        def f(points, instruction):
+            calls[key] += 1
+            return handle_side(points, instruction)
+
+        f.__name__ = "<lambda>"
+        return f
+
+    rep = graspbed.compare(scenario, ["affordance"], models=[counting("first"), counting("second")],
+                           trials=2, threads=1)
+    models = sorted({r["model"] for r in rep.records})
+    assert models == ["python:<lambda>", "python:<lambda>#2"], models
+    assert calls["first"] > 0 and calls["second"] > 0, calls

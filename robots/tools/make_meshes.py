@@ -327,6 +327,38 @@ def linkage_2f():
         write("robots/linkage_2f/meshes/%s.obj" % name,
               obj_text(m, "linkage_2f %s, metres, in the link's own frame\n"
                           "written by robots/tools/make_meshes.py" % name))
+        # The Robotiq description's conventions: the same bars in millimetres, scaled 0.001.
+        mm = Mesh([tuple(1000.0 * c for c in v) for v in m.vertices], m.faces)
+        write("tests/fixtures/urdf/linkage_mm/meshes/%s_mm.obj" % name,
+              obj_text(mm, "linkage_2f %s in MILLIMETRES (the URDF scales it by 0.001)\n"
+                           "written by robots/tools/make_meshes.py" % name))
+    linkage_mm_urdf()
+
+
+def linkage_mm_urdf():
+    """tests/fixtures/urdf/linkage_mm/gripper.urdf: linkage_2f as Robotiq's description is
+    written: millimetre meshes behind package://<package>/..., and a drake: tag whose prefix is
+    never declared. Derived from robots/linkage_2f/gripper.urdf so the two never drift."""
+    import re
+    src = open(os.path.join(ROOT, "robots/linkage_2f/gripper.urdf")).read()
+    body = src[src.index("<robot"):]
+    body = body.replace('<robot name="linkage_2f">', '<robot name="linkage_mm">')
+    body = re.sub(r'<mesh filename="meshes/(\w+)\.obj"/>',
+                  r'<mesh filename="package://linkage_mm/meshes/\1_mm.obj" scale="0.001 0.001 0.001"/>',
+                  body)
+    body = body.replace("</robot>",
+                        '  <drake:collision_filter_group name="fingers">\n'
+                        '    <drake:member link="left_inner_finger"/>\n'
+                        '    <drake:member link="left_inner_knuckle"/>\n'
+                        '    <drake:ignored_collision_filter_group name="fingers"/>\n'
+                        '  </drake:collision_filter_group>\n</robot>')
+    head = ('<?xml version="1.0"?>\n'
+            "<!-- linkage_mm: robots/linkage_2f (see its URDF for the geometry) written as the\n"
+            "     Robotiq 2F-85 descriptions are: meshes in millimetres with scale 0.001, referenced as\n"
+            "     package://linkage_mm/meshes/... (the package is this folder), and a drake: tag whose\n"
+            "     prefix is never declared. The four-bar is one actuated revolute plus five mimics.\n"
+            "     Written by robots/tools/make_meshes.py from robots/linkage_2f/gripper.urdf. -->\n")
+    write("tests/fixtures/urdf/linkage_mm/gripper.urdf", head + body)
 
 
 # --------------------------------------------------------------------------- test fixtures

@@ -126,6 +126,26 @@ pub fn check(path: &Path) -> Result<CheckReport, AssetError> {
             "holds neither gripper.toml nor object.toml",
         ));
     }
+    if ext == "toml" {
+        // A sidecar under another name (`graspbed gripper init URDF --out panda.toml`): what
+        // it is follows from the key only that kind has.
+        let table: toml::Table = super::error::read_toml(path)?;
+        if table.contains_key("urdf") {
+            return Ok(CheckReport::Gripper(gripper_report(&GripperAsset::load(
+                path,
+            )?)));
+        }
+        if table.contains_key("mesh") {
+            return Ok(CheckReport::Object(object_report(&ObjectAsset::load(
+                path,
+            )?)));
+        }
+        return Err(AssetError::invalid(
+            path,
+            "toml",
+            "is neither a gripper.toml (no `urdf` key) nor an object.toml (no `mesh` key)",
+        ));
+    }
     Err(AssetError::unsupported(
         path,
         "expected a gripper or object folder, a .toml, a .urdf or a mesh file",

@@ -343,6 +343,11 @@ impl ModelPool {
         self.models.insert(name.to_string(), model);
     }
 
+    /// Whether `name` already selects a model (inserted, or a SPEC already started).
+    pub fn contains(&self, name: &str) -> bool {
+        self.models.contains_key(name)
+    }
+
     /// The model of `spec`, started on first use.
     pub fn get(&mut self, spec: &str) -> Result<Model, String> {
         if let Some(m) = self.models.get(spec) {

@@ -24,6 +24,12 @@ use crate::asset::urdf::UrdfDocument;
 /// at friction 1. A revolute joint gets this force times its lever arm (the distance from its
 /// axis to the TCP).
 pub const DEFAULT_GRIP_FORCE: f32 = 20.0;
+/// A URDF effort implying more force than this at the pads (N) is taken for a placeholder and
+/// replaced by [`DEFAULT_GRIP_FORCE`]: parallel grippers squeeze with 20-235 N (Franka Hand
+/// 70 N continuous, Robotiq 2F-85 up to 235 N), while description packages often write 1000
+/// or more to mean "unlimited" (the Robotiq 2F-85 URDF of airo-models: 1000 N·m), which
+/// would crush and throw any object.
+pub const MAX_PLAUSIBLE_GRIP_FORCE: f32 = 300.0;
 
 /// A gripper.toml proposed from a URDF, with the reasons for each value.
 #[derive(Clone, Debug)]
@@ -123,6 +129,9 @@ impl GripperProposal {
             finger_links: None,
             friction: None,
             solver_passes: None,
+            min_solver_mass: None,
+            infer_loops: None,
+            loops: Vec::new(),
             tcp: TcpToml {
                 link: base_link.clone(),
                 xyz: [0.0; 3],
@@ -343,30 +352,42 @@ impl GripperProposal {
         for a in drivers.iter().map(|&i| &asset.actuators[i]) {
             let joint = asset.bodies[a.body].joint.as_ref();
             let effort = joint.map_or(0.0, |j| j.effort);
-            if effort > 0.0 {
-                max_effort.push(effort);
-                continue;
-            }
-            let default = match joint {
+            // The effort per newton at the pads: 1 for a slider, the lever arm from the axis
+            // to the TCP for a revolute joint.
+            let (lever, at_lever) = match joint {
                 Some(j) if j.kind == JointKind::Revolute => {
                     let f = open_poses[j.parent] * j.frame_in_parent;
                     let axis = f.rotation * Vector::X;
                     let r = tcp_point - f.translation;
-                    let lever = (r - axis * r.dot(axis)).length().max(0.01);
-                    DEFAULT_GRIP_FORCE * lever
+                    (
+                        (r - axis * r.dot(axis)).length().max(0.01),
+                        " at its lever arm to the TCP",
+                    )
                 }
-                _ => DEFAULT_GRIP_FORCE,
+                _ => (1.0, ""),
+            };
+            let default = DEFAULT_GRIP_FORCE * lever;
+            let why = if effort <= 0.0 {
+                "has no positive <limit effort>".to_string()
+            } else if effort / lever > MAX_PLAUSIBLE_GRIP_FORCE {
+                format!(
+                    "has <limit effort=\"{}\">, {:.0} N at the pads, more than any parallel gripper squeezes (a placeholder?)",
+                    fmt_num(effort),
+                    effort / lever
+                )
+            } else {
+                max_effort.push(effort);
+                continue;
             };
             warnings.push(format!(
-                "joint `{}` has no positive <limit effort>: max_effort {} (graspbed's default grip force of {DEFAULT_GRIP_FORCE} N{}); set the hand's real force",
+                "joint `{}` {why}: max_effort {} (graspbed's default grip force of {DEFAULT_GRIP_FORCE} N{at_lever}); set the hand's real force",
                 a.joint,
                 fmt_num(default),
-                if joint.is_some_and(|j| j.kind == JointKind::Revolute) { " at its lever arm to the TCP" } else { "" }
             ));
             max_effort.push(default);
         }
         notes.entry("max_effort").or_default().push(
-            "N (prismatic) or N·m (revolute) per actuated joint: the URDF's <limit effort> where it gives one; it sets the grip force".into(),
+            "N (prismatic) or N·m (revolute) per actuated joint: the URDF's <limit effort> where it gives a plausible one; it sets the grip force".into(),
         );
         let depth = finger_bodies
             .iter()
@@ -375,7 +396,7 @@ impl GripperProposal {
             .unwrap_or(1);
         if depth > 1 {
             notes.entry("solver_passes").or_default().push(format!(
-                "the fingers sit {depth} moving joints from the base (a linkage): if grasps slip, raise solver_passes (docs/gripper.md)"
+                "the fingers sit {depth} moving joints from the base (a linkage): graspbed closes the four-bar loops it finds (`graspbed check` lists them) and then takes 4 solver passes; if grasps slip, raise solver_passes (docs/gripper.md)"
             ));
         }
 
@@ -427,6 +448,9 @@ impl GripperProposal {
             finger_links: Some(self.finger_links.clone()),
             friction: None,
             solver_passes: None,
+            min_solver_mass: None,
+            infer_loops: None,
+            loops: Vec::new(),
             tcp: TcpToml {
                 link: self.base_link.clone(),
                 xyz: self.tcp_xyz,

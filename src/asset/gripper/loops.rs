@@ -24,10 +24,6 @@ use rapier3d::math::{Pose, Vector};
 use super::{Compiler, Drive, GripperAsset};
 use crate::asset::error::AssetError;
 
-/// Solver passes per substep for a hand with closed loops when gripper.toml sets none: the
-/// squeeze crosses two bars and a ball joint (linkage_2f, mug_handle with the oracle over 40
-/// trials: task success 0.65 at 1 pass, 0.78 at 2, 0.88 at 4; 4 passes cost ~1.3x 1 pass).
-pub const SOLVER_PASSES: usize = 4;
 /// Poses sampled over the stroke to find a meeting point.
 const SAMPLES: usize = 9;
 /// A meeting point must stay within this distance in both bodies over the stroke, m.

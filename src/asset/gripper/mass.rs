@@ -11,8 +11,8 @@ use rapier3d::math::{Matrix, Pose, Rotation, Vector};
 use super::bodies::Placement;
 use super::tree::Tree;
 use super::{
-    Compiler, DEFAULT_MIN_SOLVER_MASS, GripperBody, JointKind, LINK_DENSITY, LinkSummary, MAX_GYRATION_RADIUS,
-    MIN_GYRATION_RADIUS, MIN_LINK_MASS, urdf_pose,
+    Compiler, DEFAULT_MIN_SOLVER_MASS, GripperBody, JointKind, LINK_DENSITY, LinkSummary,
+    MAX_GYRATION_RADIUS, MIN_GYRATION_RADIUS, MIN_LINK_MASS, urdf_pose,
 };
 use crate::asset::error::AssetError;
 use crate::asset::mesh::TriangleMesh;
@@ -382,21 +382,32 @@ pub(super) fn weakest_point_mass(body: &GripperBody) -> f32 {
         .map(|corner| {
             let r = to_principal * (corner - com);
             let cross = nalgebra::Matrix3::<f64>::new(
-                0.0, -r.z as f64, r.y as f64, //
-                r.z as f64, 0.0, -r.x as f64, //
-                -r.y as f64, r.x as f64, 0.0,
+                0.0,
+                -r.z as f64,
+                r.y as f64, //
+                r.z as f64,
+                0.0,
+                -r.x as f64, //
+                -r.y as f64,
+                r.x as f64,
+                0.0,
             );
             let inv_i = nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(
                 inv_inertia.x as f64,
                 inv_inertia.y as f64,
                 inv_inertia.z as f64,
             ));
-            let response = nalgebra::Matrix3::identity() * inv_mass + cross.transpose() * inv_i * cross;
+            let response =
+                nalgebra::Matrix3::identity() * inv_mass + cross.transpose() * inv_i * cross;
             let largest = response.symmetric_eigenvalues().max();
             (1.0 / largest) as f32
         })
         .fold(f32::INFINITY, f32::min)
-        .min(if body.colliders.is_empty() { 0.0 } else { f32::INFINITY })
+        .min(if body.colliders.is_empty() {
+            0.0
+        } else {
+            f32::INFINITY
+        })
 }
 
 /// Raises tiny principal inertias to `mass * MIN_GYRATION_RADIUS²`.

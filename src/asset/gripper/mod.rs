@@ -56,6 +56,22 @@ pub const MAX_GYRATION_RADIUS: f32 = 1.0;
 /// they are, so their tuned trials do not change) and well above the 0.2 g of box-pad fingers
 /// weighing 15 g, whose contacts the solver otherwise pushes apart faster than the motors close.
 pub const DEFAULT_MIN_SOLVER_MASS: f32 = 0.004;
+/// Default `min_solver_mass` of a hand with closed loops, kg: its bars carry the squeeze in
+/// series, and each light one loses part of it (linkage_2f's bars weigh 0.9-5.9 g at their
+/// weakest points; mug_handle with the oracle, 40 trials: task success 0.50 with no floor,
+/// 0.65 at 4 g, 0.78 at 10 g, 0.93 at 30 g, 0.90 at 100 g; on a second set of seeds 0.47 at
+/// 4 g, 0.57 at 10 g, 0.75 at 30 g, 0.72 at 100 g). Above ~15 g a hand at 5 % of its torque
+/// stalls before touching (tests/trials.rs, the weak grip). An open parallel hand is better
+/// left alone (franka_like at 30 g: 1.00 -> 0.90 on the same scenario).
+pub const LOOP_MIN_SOLVER_MASS: f32 = 0.03;
+/// Solver passes per substep for a hand with closed loops or with links made denser for the
+/// solver, when gripper.toml sets none. A loop's squeeze crosses two bars and a ball joint
+/// (linkage_2f, mug_handle with the oracle over 40 trials: task success 0.65 at 1 pass, 0.78
+/// at 2, 0.88 at 4); a light finger's squeeze spreads over several small box contacts whose
+/// friction one pass leaves short (tests/fixtures/urdf/light_box_pads, the same scenario: 0.10
+/// at 1 pass, 0.55 at 2, 0.78 at 4, and 0.00 at 4 without the mass floor). 4 passes cost about
+/// 1.3x one; hands that need neither keep 1.
+pub const STIFF_SOLVER_PASSES: usize = 4;
 
 /// gripper.toml as written on disk.
 #[derive(Debug, Deserialize)]
@@ -427,8 +443,15 @@ impl<'a> Compiler<'a> {
             declared: &self.spec.loops,
         };
         asset.loops = loops::close(self, spec, &link_body, &asset)?;
-        if self.spec.solver_passes.is_none() && !asset.loops.is_empty() {
-            asset.solver_passes = loops::SOLVER_PASSES;
+        if self.spec.min_solver_mass.is_none() && !asset.loops.is_empty() {
+            for body in asset.bodies.iter_mut().filter(|b| b.joint.is_some()) {
+                (body.solver_mass, body.gravity_scale) =
+                    mass::solver_mass(body, LOOP_MIN_SOLVER_MASS);
+            }
+        }
+        let made_denser = asset.bodies.iter().any(|b| b.gravity_scale < 1.0);
+        if self.spec.solver_passes.is_none() && (made_denser || !asset.loops.is_empty()) {
+            asset.solver_passes = STIFF_SOLVER_PASSES;
         }
         Ok(asset)
     }
