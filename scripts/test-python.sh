@@ -2,8 +2,10 @@
 # The Python package's tests: builds the wheel from python/ (maturin, release profile, in
 # this checkout's target/ so it reuses what `cargo build --release` compiled), installs it
 # into the virtual environment target/test-venv (made once, as scripts/test.sh does) with
-# maturin, pytest and numpy, and runs python/tests with that interpreter from an empty
-# folder (the package must work away from the checkout). Arguments go to pytest.
+# maturin, pytest, numpy and gymnasium (small: the env's Gymnasium spaces are tested; torch,
+# gigabytes, is not installed and its Dataset path is skipped), and runs python/tests with
+# that interpreter from an empty folder (the package must work away from the checkout).
+# Arguments go to pytest.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$PWD
@@ -15,7 +17,7 @@ if [ ! -x "$venv/bin/python3" ]; then
         exit 1
     }
 fi
-"$venv/bin/python3" -m pip install --quiet --disable-pip-version-check maturin pytest numpy
+"$venv/bin/python3" -m pip install --quiet --disable-pip-version-check maturin pytest numpy gymnasium
 wheels=target/wheels
 rm -f "$wheels"/graspbed-*.whl
 "$venv/bin/maturin" build --release --manifest-path python/Cargo.toml --out "$wheels" --quiet

@@ -21,14 +21,15 @@ def test_other_python_threads_run_while_graspbed_runs(scenario):
     t = threading.Thread(target=count)
     t.start()
     try:
-        start = time.monotonic()
-        report = graspbed.run(scenario, trials=4, model="geometric", threads=1)
+        # Enough trials (about 20 ms each on one thread) for the run to last a while.
+        before, start = counter[0], time.monotonic()
+        report = graspbed.run(scenario, trials=24, model="geometric", threads=1)
         elapsed = time.monotonic() - start
-        during = counter[0]
+        during = counter[0] - before
     finally:
         stop.set()
         t.join()
-    assert len(report.records) == 4 and elapsed > 0.2
+    assert len(report.records) == 24 and elapsed > 0.2, elapsed
     # A pure-Python loop manages millions of increments a second; with the GIL held by the
     # run it would manage none.
     assert during > 100_000 * elapsed, (during, elapsed)
