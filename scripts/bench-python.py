@@ -40,7 +40,9 @@ def uniform(points, instruction):
 
 
 def strip(record):
-    return {k: v for k, v in record.items() if k != "timings" and not k.endswith("_ms")}
+    # Timings differ run to run; the model's name differs by design.
+    return {k: v for k, v in record.items()
+            if k not in ("timings", "model") and not k.endswith("_ms")}
 
 
 def timed(f):
