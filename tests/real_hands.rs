@@ -167,18 +167,76 @@ fn a_parallel_hands_grip_does_not_depend_on_finger_mass() {
     }
 }
 
+/// light_box_pads in `dir` with its gripper.toml edited by `(from, to)` replacements.
+fn light_box_pads_with(dir: &std::path::Path, edits: &[(&str, &str)]) -> Arc<GripperAsset> {
+    let src = repo("tests/fixtures/urdf/light_box_pads");
+    std::fs::copy(src.join("gripper.urdf"), dir.join("gripper.urdf")).unwrap();
+    let mut toml = std::fs::read_to_string(src.join("gripper.toml")).unwrap();
+    for (from, to) in edits {
+        assert!(toml.contains(from), "gripper.toml has no {from}");
+        toml = toml.replace(from, to);
+    }
+    std::fs::write(dir.join("gripper.toml"), toml).unwrap();
+    load(dir)
+}
+
+#[test]
+fn a_strong_grip_on_light_fingers_holds_at_every_height() {
+    // ManiSkill's Franka gripper squeezes with its URDF's 100 N, which `gripper init` keeps:
+    // the floor grows with the force (SOLVER_MASS_PER_NEWTON), else the 15 g fingers are
+    // driven into the cylinder and let go at most heights.
+    use graspbed::asset::gripper::{DEFAULT_MIN_SOLVER_MASS, SOLVER_MASS_PER_NEWTON};
+    let weakest = |g: &GripperAsset| {
+        let b = g
+            .bodies
+            .iter()
+            .find(|b| b.links[0] == "left_finger")
+            .unwrap();
+        b.solver_mass.mass() / b.mass_properties.mass()
+    };
+    let strong_dir = temp_dir("strong-grip");
+    let strong = light_box_pads_with(
+        &strong_dir,
+        &[("max_effort = [20.0]", "max_effort = [100.0]")],
+    );
+    let fixed_dir = temp_dir("strong-grip-4g");
+    let fixed_floor = light_box_pads_with(
+        &fixed_dir,
+        &[
+            ("max_effort = [20.0]", "max_effort = [100.0]"),
+            (
+                "[tcp]",
+                &format!("min_solver_mass = {DEFAULT_MIN_SOLVER_MASS}\n\n[tcp]"),
+            ),
+        ],
+    );
+    // Five times the force, five times the floor (100 N x 0.2 g/N = 20 g against 4 g).
+    let ratio = weakest(&strong) / weakest(&fixed_floor);
+    assert!((ratio - 100.0 * SOLVER_MASS_PER_NEWTON / DEFAULT_MIN_SOLVER_MASS).abs() < 1e-3);
+    let cylinder = cylinder(0.1);
+    let heights = [0.045, 0.05, 0.06, 0.07];
+    for z in heights {
+        let outcome = centred(&strong, &cylinder, z, 0.0);
+        assert!(outcome.success, "100 N at z = {z}: {outcome:?}");
+    }
+    assert_holds_cylinder_and_cube("100 N", &strong);
+    let held_at_4g = heights
+        .iter()
+        .filter(|&&z| centred(&fixed_floor, &cylinder, z, 0.0).success)
+        .count();
+    assert!(
+        held_at_4g < heights.len(),
+        "the 4 g floor held too: the test proves nothing"
+    );
+}
+
 #[test]
 fn without_a_solver_mass_floor_the_light_fingers_let_go() {
     // The floor is what makes box-pad fingers hold: set to 0, the 15 g fingers are pushed
     // apart by the contacts faster than the motor closes them (ManiSkill's Franka gripper
     // slipped at every height before the floor existed).
     let dir = temp_dir("no-floor");
-    let src = repo("tests/fixtures/urdf/light_box_pads");
-    std::fs::copy(src.join("gripper.urdf"), dir.join("gripper.urdf")).unwrap();
-    let toml = std::fs::read_to_string(src.join("gripper.toml")).unwrap();
-    let toml = toml.replace("[tcp]", "min_solver_mass = 0.0\n\n[tcp]");
-    std::fs::write(dir.join("gripper.toml"), toml).unwrap();
-    let g = load(&dir);
+    let g = light_box_pads_with(&dir, &[("[tcp]", "min_solver_mass = 0.0\n\n[tcp]")]);
     assert!(g.bodies.iter().all(|b| b.gravity_scale == 1.0));
     let held = [(cylinder(0.1), 0.045), (cube(0.1), 0.025)]
         .iter()

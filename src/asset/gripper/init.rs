@@ -349,22 +349,17 @@ impl GripperProposal {
         // Efforts: the URDF's, else a documented default.
         let tcp_point = Vector::from(tcp_xyz);
         let mut max_effort = Vec::new();
-        for a in drivers.iter().map(|&i| &asset.actuators[i]) {
+        for &a_index in &drivers {
+            let a = &asset.actuators[a_index];
             let joint = asset.bodies[a.body].joint.as_ref();
             let effort = joint.map_or(0.0, |j| j.effort);
             // The effort per newton at the pads: 1 for a slider, the lever arm from the axis
             // to the TCP for a revolute joint.
-            let (lever, at_lever) = match joint {
-                Some(j) if j.kind == JointKind::Revolute => {
-                    let f = open_poses[j.parent] * j.frame_in_parent;
-                    let axis = f.rotation * Vector::X;
-                    let r = tcp_point - f.translation;
-                    (
-                        (r - axis * r.dot(axis)).length().max(0.01),
-                        " at its lever arm to the TCP",
-                    )
-                }
-                _ => (1.0, ""),
+            let lever = 1.0 / asset.pad_force_per_effort(a_index, tcp_point);
+            let at_lever = if joint.is_some_and(|j| j.kind == JointKind::Revolute) {
+                " at its lever arm to the TCP"
+            } else {
+                ""
             };
             let default = DEFAULT_GRIP_FORCE * lever;
             let why = if effort <= 0.0 {

@@ -72,6 +72,29 @@ pub const LOOP_MIN_SOLVER_MASS: f32 = 0.03;
 /// at 1 pass, 0.55 at 2, 0.78 at 4, and 0.00 at 4 without the mass floor). 4 passes cost about
 /// 1.3x one; hands that need neither keep 1.
 pub const STIFF_SOLVER_PASSES: usize = 4;
+/// The solver-mass floor also grows with the grip force, kg per newton at the pads: the
+/// squeeze is an impulse of `force * dt` per step on the finger, and the lighter the finger is
+/// to the solver, the deeper it is driven into the object (ManiSkill's 15 g Franka fingers at
+/// their URDF's 100 N hold a 5 cm cylinder only at the one height tried of four with the 4 g
+/// floor, at all four with 20 g; at 20 N, 4 g holds at all four). 0.2 g/N keeps the floor at
+/// 4 g for a 20 N hand, so the shipped hands (15-22 N) are unchanged.
+pub const SOLVER_MASS_PER_NEWTON: f32 = 2e-4;
+
+/// The `min_solver_mass` of a hand whose gripper.toml sets none: the default, or the loop
+/// default for a hand with closed loops, raised for a strong grip by
+/// [`SOLVER_MASS_PER_NEWTON`].
+fn default_min_solver_mass(asset: &GripperAsset) -> f32 {
+    let base = if asset.loops.is_empty() {
+        DEFAULT_MIN_SOLVER_MASS
+    } else {
+        LOOP_MIN_SOLVER_MASS
+    };
+    let tcp = asset.tcp.translation;
+    let strongest = (0..asset.actuators.len())
+        .map(|a| asset.actuators[a].max_effort * asset.pad_force_per_effort(a, tcp))
+        .fold(0.0, f32::max);
+    base.max(SOLVER_MASS_PER_NEWTON * strongest)
+}
 
 /// gripper.toml as written on disk.
 #[derive(Debug, Deserialize)]
@@ -371,6 +394,23 @@ impl GripperAsset {
         poses
     }
 
+    /// Newtons at the pads per unit of actuator `a`'s effort, with the hand open and its grasp
+    /// frame at `tcp_point` (base frame): 1 for a slider; for a revolute joint the inverse of
+    /// its lever arm, the distance from its axis to the TCP (at least 1 cm).
+    pub fn pad_force_per_effort(&self, a: usize, tcp_point: Vector) -> f32 {
+        let body = self.actuators[a].body;
+        match &self.bodies[body].joint {
+            Some(j) if j.kind == JointKind::Revolute => {
+                let poses = self.body_poses(&self.joint_positions(&self.targets_at(1.0)));
+                let frame = poses[j.parent] * j.frame_in_parent;
+                let axis = frame.rotation * Vector::X;
+                let r = tcp_point - frame.translation;
+                1.0 / (r - axis * r.dot(axis)).length().max(0.01)
+            }
+            _ => 1.0,
+        }
+    }
+
     /// The finger bodies on each side of the closing axis: `[left, right]` (TCP y < 0, > 0).
     pub fn finger_sides(&self) -> [Vec<usize>; 2] {
         [Side::Left, Side::Right].map(|side| {
@@ -443,10 +483,12 @@ impl<'a> Compiler<'a> {
             declared: &self.spec.loops,
         };
         asset.loops = loops::close(self, spec, &link_body, &asset)?;
-        if self.spec.min_solver_mass.is_none() && !asset.loops.is_empty() {
-            for body in asset.bodies.iter_mut().filter(|b| b.joint.is_some()) {
-                (body.solver_mass, body.gravity_scale) =
-                    mass::solver_mass(body, LOOP_MIN_SOLVER_MASS);
+        if self.spec.min_solver_mass.is_none() {
+            let floor = default_min_solver_mass(&asset);
+            if floor > DEFAULT_MIN_SOLVER_MASS {
+                for body in asset.bodies.iter_mut().filter(|b| b.joint.is_some()) {
+                    (body.solver_mass, body.gravity_scale) = mass::solver_mass(body, floor);
+                }
             }
         }
         let made_denser = asset.bodies.iter().any(|b| b.gravity_scale < 1.0);
