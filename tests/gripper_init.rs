@@ -325,7 +325,7 @@ fn a_placeholder_effort_gets_the_default_grip_force_with_a_warning() {
         r#"effort="200""#,
     ));
     assert_eq!(p.max_effort, [200.0; 2]);
-    assert!(200.0 < MAX_PLAUSIBLE_GRIP_FORCE);
+    const { assert!(200.0 < MAX_PLAUSIBLE_GRIP_FORCE) };
 }
 
 #[test]

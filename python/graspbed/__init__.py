@@ -4,6 +4,10 @@ The work is done by graspbed's Rust library (the extension module ``graspbed._gr
 on its own threads with the GIL released; see docs/python.md in the repository for the API.
 """
 
+# Pure Python, so importable without the extension; the module is callable:
+# graspbed.serve(predict, ...) serves predict (graspbed.serve.serve is the same function).
+from . import serve
+
 try:
     from ._graspbed import (
         ArgumentError,
@@ -61,5 +65,6 @@ __all__ = [
     "load_object",
     "render",
     "run",
+    "serve",
     "trial",
 ]

@@ -438,3 +438,14 @@ def serve(
             httpd.server_close()
     except KeyboardInterrupt:
         pass  # Ctrl-C is how a server is stopped, not an error
+
+
+class _CallableModule(type(sys)):
+    """``graspbed.serve(predict, ...)`` calls :func:`serve`, while ``graspbed.serve.ModelServer``
+    and ``from graspbed.serve import serve`` keep working: the module itself is callable."""
+
+    def __call__(self, *args, **kwargs):
+        return serve(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule

@@ -49,8 +49,13 @@ HEIGHT = "(points[:, 2] - points[:, 2].min()) / np.ptp(points[:, 2])"
 HALF = "np.full(len(points), 0.5)"
 
 
-def write_model(folder: Path, body: str, batch: bool, options: str) -> Path:
-    text = (BATCHED if batch else ONE_CLOUD).format(body=body, options=options)
+# The same model calling the package's top-level name, as the issue's five-line file does.
+TOP_LEVEL = ONE_CLOUD.replace("from graspbed.serve import serve", "import graspbed").replace(
+    "\nserve(predict", "\ngraspbed.serve(predict")
+
+
+def write_model(folder: Path, body: str, batch: bool, options: str, template=None) -> Path:
+    text = (template or (BATCHED if batch else ONE_CLOUD)).format(body=body, options=options)
     path = folder / ("batched.py" if batch else "model.py")
     path.write_text(text)
     return path
@@ -104,7 +109,7 @@ def records(report: dict) -> list:
 
 
 def serve_run(graspbed_bin, repo, tmp_path, package_env, *, body, transport, batch, binary,
-              name="height", tag=""):
+              name="height", tag="", template=None):
     """Writes the model file, runs graspbed with it over `transport`; returns (report, the
     calls predict logged)."""
     folder = tmp_path / f"{tag}{transport}-batch{int(batch)}-binary{int(binary)}"
@@ -113,7 +118,7 @@ def serve_run(graspbed_bin, repo, tmp_path, package_env, *, body, transport, bat
     options = f"batch={batch}, binary={binary}, name={name!r}"
     if transport == "http":
         options += ", http=0"
-    model = write_model(folder, body, batch, options)
+    model = write_model(folder, body, batch, options, template)
     if transport == "stdio":
         report = run(graspbed_bin, repo, folder, f"external:{sys.executable} {model}", env)
     else:
@@ -175,6 +180,12 @@ def test_a_python_model_drives_the_loop_as_the_same_rust_model_does(
         assert cell(report)["model_metadata"]["name"] == "half"
         assert records(report) == records(rust), transport
         assert len(calls) == TRIALS
+    # graspbed.serve(predict) itself, the module called as a function.
+    assert TOP_LEVEL != ONE_CLOUD and "graspbed.serve(predict" in TOP_LEVEL
+    report, _ = serve_run(graspbed_bin, repo, tmp_path, package_env, body=HALF,
+                          transport="stdio", batch=False, binary=True, name="half",
+                          tag="top-level-", template=TOP_LEVEL)
+    assert records(report) == records(rust)
 
 
 # Fails every other call: the run goes on, the failures are ModelError records with the
