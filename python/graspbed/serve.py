@@ -448,4 +448,8 @@ class _CallableModule(type(sys)):
         return serve(*args, **kwargs)
 
 
-sys.modules[__name__].__class__ = _CallableModule
+# Loaded from its file without being registered (examples/reference_server.py does that), the
+# module is not in sys.modules and stays a plain module.
+_module = sys.modules.get(__name__)
+if _module is not None and type(_module) is type(sys):
+    _module.__class__ = _CallableModule
