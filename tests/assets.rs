@@ -278,3 +278,28 @@ fn gltf_and_glb_meshes_read_as_the_same_geometry_as_obj() {
     std::fs::write(dir.join("short.gltf"), short).unwrap();
     assert!(TriangleMesh::load(&dir.join("short.gltf"), [1.0; 3]).is_err());
 }
+
+#[test]
+fn the_independent_python_checker_agrees_with_every_fixture() {
+    // robots/tools/check_grippers.py reads the same files with its own parser (Python's
+    // standard library only) and compares each case with the outcome tests/fixtures/README.md
+    // lists; it must agree with this loader on the good and the bad inputs.
+    let out = std::process::Command::new("python3")
+        .arg(repo("robots/tools/check_grippers.py"))
+        .arg("--fixtures")
+        .output()
+        .expect("python3 runs");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for fixture in ["pybullet_layout", "light_box_pads", "linkage_mm"] {
+        assert!(
+            text.lines()
+                .any(|l| l.starts_with("ok ") && l.contains(&format!("urdf/{fixture}/"))),
+            "{fixture} not checked:\n{text}"
+        );
+    }
+}

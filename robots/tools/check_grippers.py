@@ -457,8 +457,20 @@ def resolve_mesh_path(filename, urdf_dir, package_roots, probs, where):
     if filename.startswith("package://"):
         rest = filename[len("package://"):]
         pkg, _, sub = rest.partition("/")
-        root = package_roots.get(pkg, urdf_dir)
-        return os.path.normpath(os.path.join(root, sub))
+        if pkg in package_roots:
+            return os.path.normpath(os.path.join(package_roots[pkg], sub))
+        # As PyBullet and ROS tools find packages: from the URDF's folder up to the root,
+        # NAME/rest and then rest; the first that exists.
+        tried, folder = [], os.path.abspath(urdf_dir)
+        while True:
+            for candidate in (os.path.join(folder, pkg, sub), os.path.join(folder, sub)):
+                tried.append(os.path.normpath(candidate))
+                if os.path.isfile(candidate):
+                    return tried[-1]
+            parent = os.path.dirname(folder)
+            if parent == folder:
+                return tried[0]  # reported missing by the mesh loader
+            folder = parent
     if filename.startswith("file://"):
         return filename[len("file://"):]
     if "://" in filename:
@@ -476,6 +488,21 @@ def parse_urdf(path, package_roots, probs):
     except OSError as e:
         probs.error("io", "cannot read %s: %s" % (path, e))
         raise Fatal()
+    # Tool-specific elements with a prefix the file never declares (<drake:...>) make it
+    # malformed XML; simulators ignore them, and so does graspbed (with a warning).
+    declared = set(re.findall(rb"xmlns:([A-Za-z_][\w.-]*)\s*=", text))
+    used = set(re.findall(rb"</?([A-Za-z_][\w.-]*):[A-Za-z_]", text)) - {b"xml", b"xmlns"}
+    undeclared = sorted(used - declared)
+    if undeclared:
+        probs.warn("undeclared-prefix", "%s: ignored elements with undeclared namespace prefixes: %s"
+                   % (path, ", ".join(p.decode() for p in undeclared)))
+        bindings = b"".join(b' xmlns:%s="urn:undeclared:%s"' % (p, p) for p in undeclared)
+        # Declared on the root element: the first <robot outside comments.
+        comments = [m.span() for m in re.finditer(rb"<!--.*?-->", text, re.S)]
+        at = next((m.end() for m in re.finditer(rb"<robot\b", text)
+                   if not any(a <= m.start() < b for a, b in comments)), None)
+        if at is not None:  # else the parser reports the missing root below
+            text = text[:at] + bindings + text[at:]
     try:
         root = ET.fromstring(text)
     except ET.ParseError as e:
@@ -621,7 +648,7 @@ def load_collision_meshes(links, names, probs):
 # --------------------------------------------------------------------------- gripper.toml
 
 TOML_KEYS = {"urdf", "base_link", "actuated", "open", "closed", "max_effort", "finger_links", "friction",
-             "tcp", "package_roots"}
+             "tcp", "package_roots", "solver_passes", "min_solver_mass", "infer_loops", "loop"}
 TCP_KEYS = {"link", "xyz", "rpy"}
 
 
@@ -644,6 +671,11 @@ def load_toml(toml_path, probs):
     for k in ("urdf", "base_link", "actuated", "open", "closed", "tcp"):
         if k not in cfg:
             probs.error("toml-missing-field", "%s: missing field %r" % (toml_path, k))
+    for i, entry in enumerate(cfg.get("loop", [])):
+        links = entry.get("links") if isinstance(entry, dict) else None
+        if not (isinstance(links, list) and len(links) == 2 and all(isinstance(x, str) for x in links)) \
+                or set(entry) != {"links"}:
+            probs.error("toml-value", "%s: [[loop]] %d needs exactly `links = [A, B]`, two link names" % (toml_path, i + 1))
     if probs.codes("error"):
         raise Fatal()
     n = len(cfg["actuated"])
@@ -1200,6 +1232,9 @@ FIXTURES = {
     F + "urdf/inertial_without_inertia.urdf": (set(), {"no-inertia"}),
     F + "urdf/mesh_formats/gripper.toml": (set(), set()),
     F + "urdf/unknown_tags.urdf": (set(), set()),
+    F + "urdf/pybullet_layout/gripper.toml": (set(), {"undeclared-prefix"}),
+    F + "urdf/light_box_pads/gripper.toml": (set(), set()),
+    F + "urdf/linkage_mm/gripper.toml": (set(), {"undeclared-prefix"}),
     F + "bad/malformed.urdf": ({"xml"}, set()),
     F + "bad/missing_mesh/gripper.toml": ({"mesh-missing"}, set()),
     F + "bad/mimic_unknown.urdf": ({"mimic-unknown"}, set()),
