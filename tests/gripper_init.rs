@@ -484,11 +484,12 @@ fn the_command_writes_a_sidecar_that_check_accepts_and_refuses_to_overwrite_it()
 fn check_prints_the_opening_the_finger_depth_and_the_tcp() {
     // The design values in the shipped sidecars' comments: (pad length, width, fingertips
     // beyond the TCP, pad centre from the TCP along the approach), m.
-    for (name, length, width, tip, centre) in [
-        ("franka_like", 0.018, 0.020, 0.012, 0.0),
-        ("parallel_jaw", 0.020, 0.020, 0.013, 0.0),
+    // ... and the solver passes: 4 for the linkage (closed loops), 1 for the parallel hands.
+    for (name, length, width, tip, centre, passes) in [
+        ("franka_like", 0.018, 0.020, 0.012, 0.0, 1),
+        ("parallel_jaw", 0.020, 0.020, 0.013, 0.0, 1),
         // The linkage's TCP is placed for mid-stroke: at open its pads sit 4.3 mm behind it.
-        ("linkage_2f", 0.022, 0.022, 0.0097, -0.0043),
+        ("linkage_2f", 0.022, 0.022, 0.0097, -0.0043, 4),
     ] {
         let CheckReport::Gripper(r) = check(&repo(&format!("robots/{name}"))).unwrap() else {
             panic!("{name}: not a gripper report");
@@ -512,7 +513,8 @@ fn check_prints_the_opening_the_finger_depth_and_the_tcp() {
         assert!(
             text.contains("opening: 0.0000 m closed")
                 && text.contains("finger depth")
-                && text.contains("rpy [0.0000, 0.0000, 0.0000]"),
+                && text.contains("rpy [0.0000, 0.0000, 0.0000]")
+                && text.contains(&format!("solver passes per substep: {passes}\n")),
             "{text}"
         );
     }

@@ -46,6 +46,9 @@ pub struct GripperReport {
     /// Bodies the solver integrates heavier than they are (see gripper.toml's
     /// `min_solver_mass`).
     pub solver_masses: Vec<String>,
+    /// Solver passes per substep the gripper asks of a world (gripper.toml's `solver_passes`,
+    /// or its default: 4 with closed loops or links made denser, else 1).
+    pub solver_passes: usize,
     /// Kinematic loops graspbed closes: the two links, the meeting point and its residual.
     pub loops: Vec<String>,
     /// The finger pads at the open position in the TCP frame (`None` when no ray meets a
@@ -197,6 +200,7 @@ fn gripper_report(g: &GripperAsset) -> GripperReport {
         joints,
         finger_links,
         opening_m: [g.opening_table[0], g.max_opening()],
+        solver_passes: g.solver_passes,
         solver_masses: g
             .bodies
             .iter()
@@ -298,6 +302,7 @@ impl CheckReport {
                 for l in &g.loops {
                     let _ = writeln!(s, "  loop closed: {l}");
                 }
+                let _ = writeln!(s, "  solver passes per substep: {}", g.solver_passes);
                 // Values that round to zero print as 0, not -0.
                 let z = |v: f32, resolution: f32| if v.abs() < resolution / 2.0 { 0.0 } else { v };
                 if let Some(p) = &g.pads {

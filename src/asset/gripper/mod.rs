@@ -294,7 +294,8 @@ pub struct GripperAsset {
     pub loops: Vec<LoopClosure>,
     /// Solver passes per substep a world needs for this gripper (rapier's
     /// `num_internal_pgs_iterations`; worlds take the maximum of theirs and this): gripper.toml's
-    /// `solver_passes`, else 1, or 4 for a hand with closed loops.
+    /// `solver_passes`, else [`STIFF_SOLVER_PASSES`] for a hand with closed loops or with links
+    /// made denser for the solver, else 1.
     pub solver_passes: usize,
     /// Pad-to-pad opening, m, at closure fractions 0 (closed) ..= 1 (open), evenly spaced.
     pub opening_table: Vec<f32>,
