@@ -124,18 +124,9 @@ fn a_weak_grip_on_a_heavy_object_slips() {
             &top_down(0.0, 0.0, 0.025, 0.0),
             &TrialConfig::default(),
         );
-        // A linkage at 5 % of its torque may not even close: its cut bars are joined back by
-        // the loops while each inner finger keeps its rigid parallel lock, so the four-bar
-        // moves only as far as the solver yields in a step, and bars made 30 g-dense for the
-        // solver yield slowly to 0.06 N*m (the finger stalls before touching; with
-        // `min_solver_mass` at 10 g or less it closes and slips).
-        let expected: &[FailureCause] = if gripper(name).loops.is_empty() {
-            &[FailureCause::SlipDuringLift]
-        } else {
-            &[FailureCause::SlipDuringLift, FailureCause::NoContact]
-        };
-        assert!(
-            outcome.cause.is_some_and(|c| expected.contains(&c)),
+        assert_eq!(
+            outcome.cause,
+            Some(FailureCause::SlipDuringLift),
             "{name}: {outcome:?}"
         );
         assert!(outcome.lift_m < 0.05);
@@ -349,10 +340,7 @@ fn the_open_hand_approaches_rigidly_then_closes_on_its_joints() {
             .iter()
             .zip(&compliant.closed_positions)
         {
-            // A closed loop settles within the solver's joint softness (the ball joint and the
-            // parallel lock share the squeeze), a few mrad that depend on how it was reached.
-            let tolerance = if g.loops.is_empty() { 1e-3 } else { 1e-2 };
-            assert!((a - b).abs() < tolerance, "{name}: closed at {a} vs {b}");
+            assert!((a - b).abs() < 1e-3, "{name}: closed at {a} vs {b}");
         }
     }
 }

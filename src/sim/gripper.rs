@@ -60,6 +60,11 @@ enum Role {
         multiplier: f32,
         offset: f32,
     },
+    /// A pad-carrying bar of a closed parallelogram: it keeps its orientation to the base over
+    /// the whole stroke, so instead of a lock on its joint (which lags its chain by a step and
+    /// over-constrains the closed loop) it is held at that orientation to the base, a
+    /// constraint that never changes, and its joint is free.
+    Oriented,
     /// Neither actuated nor mimic: held at zero.
     Passive,
     /// The cut-off bar of a closed loop (see [`LoopClosure`](crate::asset::gripper::LoopClosure)):
@@ -180,6 +185,17 @@ impl GripperInstance {
             bodies.push(handle);
             joints.push(joint);
             colliders.push(handles);
+        }
+        // Each parallel bar: its orientation to the base, as it is at every stroke position.
+        for (i, role) in roles.iter().enumerate() {
+            if *role == Role::Oriented {
+                let keep = GenericJointBuilder::new(JointAxesMask::ANG_AXES)
+                    .local_frame1(Pose::from_parts(Vector::ZERO, poses[i].rotation))
+                    .local_frame2(Pose::IDENTITY)
+                    .contacts_enabled(false)
+                    .build();
+                physics.insert_impulse_joint(bodies[0], bodies[i], keep);
+            }
         }
         // Each closed loop: a ball joint where its two bars meet (see `asset::gripper::loops`).
         for l in &asset.loops {
@@ -381,7 +397,7 @@ impl GripperInstance {
                         effort,
                     )
                 }
-                (Role::Free, _) => (0.0, 0.0, 0.0, 0.0),
+                (Role::Free | Role::Oriented, _) => (0.0, 0.0, 0.0, 0.0),
                 (Role::Passive, _) => {
                     let (k, d) = position_gains(inertia, POSITION_BANDWIDTH_HZ);
                     (j.clamp(0.0), k, d, effort)
@@ -499,11 +515,25 @@ fn roles(asset: &GripperAsset) -> Vec<Role> {
         Some(Drive::Actuator(a)) | Some(Drive::Mimic { actuator: a, .. }) => Some(a),
         _ => None,
     };
-    // The cut-off bar of a closed loop is moved by the loop alone. The finger it joins keeps
-    // its rigid lock: freed too, the pad's orientation would rest on the loop's convergence
-    // (measured on linkage_2f, mug_handle with the oracle over 40 trials at 4 solver passes:
-    // task success 0.88 with the lock, 0.82 with the finger freed, 0.72 with no loop).
+    // The cut-off bar of a closed loop is moved by the loop alone. The finger it joins must
+    // not rest its orientation on the loop's convergence (freed, linkage_2f on mug_handle with
+    // the oracle, 40 trials, 4 passes: 0.82 against 0.88 locked), nor on a lock moved each
+    // step to where the last step's chain put it: inside the loop that lock lags by one step,
+    // the four-bar then has no freedom within a step and moves only as far as the solver
+    // yields (closures off by mrad with the approach; a hand at 5 % torque with 30 g bars
+    // stalled before touching). A parallelogram's pad keeps its orientation to the base over
+    // the stroke, a constraint that never changes: held by it (`Oriented`), the same trials
+    // give 0.78 and 0.97 on two seed sets where the lock gave 0.75 and 0.93, and the weak hand
+    // closes and slips. Fingers that turn relative to the base keep the lock.
     let looped = |b: usize| asset.loops.iter().any(|l| l.bodies[0] == b);
+    // Whether body b keeps its orientation to the base from open to closed.
+    let strokes =
+        [0.0, 0.5, 1.0].map(|f| asset.body_poses(&asset.joint_positions(&asset.targets_at(f))));
+    let keeps_orientation = |b: usize| {
+        strokes
+            .iter()
+            .all(|p| p[b].rotation.angle_between(strokes[0][b].rotation) < 1e-3)
+    };
     (0..n)
         .map(|b| {
             let Some(j) = &asset.bodies[b].joint else {
@@ -531,7 +561,9 @@ fn roles(asset: &GripperAsset) -> Vec<Role> {
                             None => break None,
                         }
                     };
+                    let closes_a_loop = asset.loops.iter().any(|l| l.bodies[1] == b);
                     match anchor {
+                        Some(_) if closes_a_loop && keeps_orientation(b) => Role::Oriented,
                         Some(anchor) => Role::Linkage {
                             anchor,
                             multiplier,

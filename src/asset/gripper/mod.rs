@@ -60,8 +60,8 @@ pub const DEFAULT_MIN_SOLVER_MASS: f32 = 0.004;
 /// series, and each light one loses part of it (linkage_2f's bars weigh 0.9-5.9 g at their
 /// weakest points; mug_handle with the oracle, 40 trials: task success 0.50 with no floor,
 /// 0.65 at 4 g, 0.78 at 10 g, 0.93 at 30 g, 0.90 at 100 g; on a second set of seeds 0.47 at
-/// 4 g, 0.57 at 10 g, 0.75 at 30 g, 0.72 at 100 g). Above ~15 g a hand at 5 % of its torque
-/// stalls before touching (tests/trials.rs, the weak grip). An open parallel hand is better
+/// 4 g, 0.57 at 10 g, 0.75 at 30 g, 0.72 at 100 g; measured with the pads' parallel lock,
+/// before their orientation was held to the base instead). An open parallel hand is better
 /// left alone (franka_like at 30 g: 1.00 -> 0.90 on the same scenario).
 pub const LOOP_MIN_SOLVER_MASS: f32 = 0.03;
 /// Solver passes per substep for a hand with closed loops or with links made denser for the
