@@ -10,6 +10,7 @@ use std::sync::Arc;
 
 use common::*;
 use graspbed::asset::GripperAsset;
+use graspbed::asset::gripper::GripperBody;
 use graspbed::grasp::{Disturbances, TrialConfig, TrialOutcome, run_trial};
 use graspbed::prelude::*;
 use graspbed::testbed::runner::ModelPool;
@@ -23,6 +24,14 @@ const TEST_HANDS: [&str; 3] = [
 
 fn load(path: &std::path::Path) -> Arc<GripperAsset> {
     Arc::new(GripperAsset::load(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
+}
+
+/// The body whose first link is `link`.
+fn body<'a>(g: &'a GripperAsset, link: &str) -> &'a GripperBody {
+    g.bodies
+        .iter()
+        .find(|b| b.links[0] == link)
+        .unwrap_or_else(|| panic!("no body of link {link}"))
 }
 
 fn standard() -> TrialConfig {
@@ -131,22 +140,11 @@ fn a_parallel_hands_grip_does_not_depend_on_finger_mass() {
     let light = load(&repo("tests/fixtures/urdf/light_box_pads"));
     let dir = temp_dir("heavy-fingers");
     let heavy = heavier_fingers(&dir, 10.0);
-    let finger_mass = |g: &GripperAsset| {
-        g.bodies
-            .iter()
-            .find(|b| b.links[0] == "left_finger")
-            .unwrap()
-            .mass_properties
-            .mass()
-    };
+    let finger_mass = |g: &GripperAsset| body(g, "left_finger").mass_properties.mass();
     assert!((finger_mass(&light) - 0.015).abs() < 1e-6);
     assert!((finger_mass(&heavy) - 0.15).abs() < 1e-5);
     // The 15 g fingers are made denser for the solver only; their weight stays true.
-    let left = light
-        .bodies
-        .iter()
-        .find(|b| b.links[0] == "left_finger")
-        .unwrap();
+    let left = body(&light, "left_finger");
     assert!(left.solver_mass.mass() > left.mass_properties.mass());
     assert_eq!(
         light.solver_passes,
@@ -187,11 +185,7 @@ fn a_strong_grip_on_light_fingers_holds_at_every_height() {
     // driven into the cylinder and let go at most heights.
     use graspbed::asset::gripper::{DEFAULT_MIN_SOLVER_MASS, SOLVER_MASS_PER_NEWTON};
     let weakest = |g: &GripperAsset| {
-        let b = g
-            .bodies
-            .iter()
-            .find(|b| b.links[0] == "left_finger")
-            .unwrap();
+        let b = body(g, "left_finger");
         b.solver_mass.mass() / b.mass_properties.mass()
     };
     let strong_dir = temp_dir("strong-grip");
@@ -296,14 +290,7 @@ fn a_linkage_hand_in_millimetres_is_the_linkage_2f_with_its_loops_closed() {
     .unwrap();
     let open = load(&dir);
     assert!(open.loops.is_empty());
-    let knuckle = |g: &GripperAsset| {
-        g.bodies
-            .iter()
-            .find(|b| b.links[0] == "left_inner_knuckle")
-            .unwrap()
-            .solver_mass
-            .mass()
-    };
+    let knuckle = |g: &GripperAsset| body(g, "left_inner_knuckle").solver_mass.mass();
     assert!(knuckle(&open) < knuckle(&shipped));
     assert_eq!(
         shipped.solver_passes,

@@ -11,8 +11,8 @@ use rapier3d::math::{Matrix, Pose, Rotation, Vector};
 use super::bodies::Placement;
 use super::tree::Tree;
 use super::{
-    Compiler, DEFAULT_MIN_SOLVER_MASS, GripperBody, JointKind, LINK_DENSITY, LinkSummary,
-    MAX_GYRATION_RADIUS, MIN_GYRATION_RADIUS, MIN_LINK_MASS, urdf_pose,
+    Compiler, GripperBody, JointKind, LINK_DENSITY, LinkSummary, MAX_GYRATION_RADIUS,
+    MIN_GYRATION_RADIUS, MIN_LINK_MASS, urdf_pose,
 };
 use crate::asset::error::AssetError;
 use crate::asset::mesh::TriangleMesh;
@@ -121,16 +121,15 @@ pub(super) fn colliders_and_mass(
             j.frame_in_parent *= shift;
         }
     }
-    let floor = spec.min_solver_mass.unwrap_or(DEFAULT_MIN_SOLVER_MASS);
-    if !(floor.is_finite() && (0.0..=100.0).contains(&floor)) {
+    // The solver-mass floor needs the TCP and the loops (its default depends on both), so the
+    // compiler applies it last; here the bodies keep their true masses.
+    if let Some(floor) = spec.min_solver_mass
+        && !(floor.is_finite() && (0.0..=100.0).contains(&floor))
+    {
         return Err(c.toml_error("min_solver_mass", "must be a mass in [0, 100] kg"));
     }
     for body in &mut bodies {
-        (body.solver_mass, body.gravity_scale) = if body.joint.is_some() {
-            solver_mass(body, floor)
-        } else {
-            (body.mass_properties, 1.0)
-        };
+        (body.solver_mass, body.gravity_scale) = (body.mass_properties, 1.0);
     }
     if bodies[0].is_finger {
         warnings.push("a finger link is merged into the base body; its contacts still count as finger contacts".into());
@@ -381,16 +380,11 @@ pub(super) fn weakest_point_mass(body: &GripperBody) -> f32 {
         })
         .map(|corner| {
             let r = to_principal * (corner - com);
+            #[rustfmt::skip]
             let cross = nalgebra::Matrix3::<f64>::new(
-                0.0,
-                -r.z as f64,
-                r.y as f64, //
-                r.z as f64,
-                0.0,
-                -r.x as f64, //
-                -r.y as f64,
-                r.x as f64,
-                0.0,
+                0.0, -r.z as f64, r.y as f64,
+                r.z as f64, 0.0, -r.x as f64,
+                -r.y as f64, r.x as f64, 0.0,
             );
             let inv_i = nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(
                 inv_inertia.x as f64,

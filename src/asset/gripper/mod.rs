@@ -66,8 +66,9 @@ pub const DEFAULT_MIN_SOLVER_MASS: f32 = 0.004;
 pub const LOOP_MIN_SOLVER_MASS: f32 = 0.03;
 /// Solver passes per substep for a hand with closed loops or with links made denser for the
 /// solver, when gripper.toml sets none. A loop's squeeze crosses two bars and a ball joint
-/// (linkage_2f, mug_handle with the oracle over 40 trials: task success 0.65 at 1 pass, 0.78
-/// at 2, 0.88 at 4); a light finger's squeeze spreads over several small box contacts whose
+/// (linkage_2f, mug_handle with the oracle over 40 trials, pads held parallel to the base,
+/// on two seed sets: task success 0.72 / 0.82 at 1 pass, 0.70 / 0.88 at 2, 0.78 / 0.97 at 4;
+/// on a third set kept out of that choice: 0.90, 0.93, 0.90); a light finger's squeeze spreads over several small box contacts whose
 /// friction one pass leaves short (tests/fixtures/urdf/light_box_pads, the same scenario: 0.10
 /// at 1 pass, 0.55 at 2, 0.78 at 4, and 0.00 at 4 without the mass floor). 4 passes cost about
 /// 1.3x one; hands that need neither keep 1.
@@ -475,7 +476,8 @@ impl<'a> Compiler<'a> {
     }
 
     /// Compiles the gripper in five stages, each in its own module and each handing plain
-    /// data to the next; the first error in that order is the one reported.
+    /// data to the next (the first error in that order is the one reported), then applies the
+    /// solver-mass floor, whose default depends on the TCP and the loops.
     fn compile(&self, name: String) -> Result<GripperAsset, AssetError> {
         let (asset, link_body) = self.bodies(name)?;
         let mut asset = tcp::place(self, &link_body, asset)?;
@@ -484,13 +486,12 @@ impl<'a> Compiler<'a> {
             declared: &self.spec.loops,
         };
         asset.loops = loops::close(self, spec, &link_body, &asset)?;
-        if self.spec.min_solver_mass.is_none() {
-            let floor = default_min_solver_mass(&asset);
-            if floor > DEFAULT_MIN_SOLVER_MASS {
-                for body in asset.bodies.iter_mut().filter(|b| b.joint.is_some()) {
-                    (body.solver_mass, body.gravity_scale) = mass::solver_mass(body, floor);
-                }
-            }
+        let floor = self
+            .spec
+            .min_solver_mass
+            .unwrap_or_else(|| default_min_solver_mass(&asset));
+        for body in asset.bodies.iter_mut().filter(|b| b.joint.is_some()) {
+            (body.solver_mass, body.gravity_scale) = mass::solver_mass(body, floor);
         }
         let made_denser = asset.bodies.iter().any(|b| b.gravity_scale < 1.0);
         if self.spec.solver_passes.is_none() && (made_denser || !asset.loops.is_empty()) {
