@@ -38,6 +38,9 @@ pub struct Observation<'a> {
     pub normals: &'a [[f32; 3]],
     /// The model's score per point, when a model was asked.
     pub scores: Option<&'a [f32]>,
+    /// The object instance each point belongs to, only when the run gives ground-truth
+    /// segmentation (clutter with `--segmentation gt`); `None` otherwise.
+    pub instance_ids: Option<&'a [u32]>,
     /// Other observed points of the scene (other objects) the hand must not sweep through.
     pub obstacles: &'a [[f32; 3]],
     /// Height of the table plane.
@@ -52,13 +55,14 @@ pub struct Observation<'a> {
 }
 
 impl<'a> Observation<'a> {
-    /// An observation of a bare cloud: no scores, no obstacles, the table at z = 0, no
-    /// instruction, no cameras and an unknown opening range (`[0, inf]`).
+    /// An observation of a bare cloud: no scores, no instance ids, no obstacles, the table at
+    /// z = 0, no instruction, no cameras and an unknown opening range (`[0, inf]`).
     pub fn of_cloud(points: &'a [[f32; 3]], normals: &'a [[f32; 3]]) -> Observation<'a> {
         Observation {
             points,
             normals,
             scores: None,
+            instance_ids: None,
             obstacles: &[],
             table_z: 0.0,
             instruction: "",
@@ -195,6 +199,14 @@ fn check(observation: &Observation) -> Result<(), PolicyError> {
         return Err(PolicyError::BadObservation(format!(
             "{} scores for {n} points",
             s.len()
+        )));
+    }
+    if let Some(ids) = observation.instance_ids
+        && ids.len() != n
+    {
+        return Err(PolicyError::BadObservation(format!(
+            "{} instance ids for {n} points",
+            ids.len()
         )));
     }
     if observation
