@@ -29,6 +29,7 @@ pub mod io;
 pub mod panic;
 pub mod progress;
 pub mod report;
+pub mod rpc;
 pub mod seed;
 pub mod sensor;
 pub mod shard;

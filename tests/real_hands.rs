@@ -13,7 +13,7 @@ use graspbed::asset::GripperAsset;
 use graspbed::asset::gripper::GripperBody;
 use graspbed::grasp::{Disturbances, TrialConfig, TrialOutcome, run_trial};
 use graspbed::prelude::*;
-use graspbed::testbed::runner::ModelPool;
+use graspbed::testbed::runner::Pool;
 
 /// The test hands, by folder.
 const TEST_HANDS: [&str; 3] = [
@@ -79,7 +79,7 @@ fn every_test_hand_picks_the_mug_by_its_handle_with_the_oracle() {
             &assets.scenario,
             "affordance",
             "oracle",
-            &mut ModelPool::default(),
+            &mut Pool::default(),
         )
         .unwrap();
         let result = run_cell(&assets, &cell, &Silent).unwrap();

@@ -527,7 +527,7 @@ impl graspbed::grasp::policy::GraspPolicy for PanicsSometimes {
 #[test]
 fn a_trial_that_panics_is_recorded_as_crashed_and_the_run_goes_on() {
     use graspbed::testbed::episode::ScenarioAssets;
-    use graspbed::testbed::runner::{Cell, CellKey, ModelPool, RunPlan, run_cells};
+    use graspbed::testbed::runner::{Cell, CellKey, Pool, RunPlan, run_cells};
     let scenario =
         graspbed::testbed::scenario::Scenario::load(&repo("scenarios/mug_handle.toml")).unwrap();
     let assets = ScenarioAssets::load(scenario).unwrap();
@@ -538,8 +538,8 @@ fn a_trial_that_panics_is_recorded_as_crashed_and_the_run_goes_on() {
             policy: "panics_sometimes".into(),
             model: "oracle".into(),
         },
-        policy: Box::new(PanicsSometimes(antipodal)),
-        model: ModelPool::default().get("oracle").unwrap(),
+        policy: std::sync::Arc::new(PanicsSometimes(antipodal)),
+        model: Pool::default().get("oracle").unwrap(),
     };
     let cells = [cell];
     let plan = RunPlan {

@@ -6,7 +6,7 @@
 use std::time::Duration;
 
 use graspbed::testbed::compare::{CompareOptions, Comparison, run_comparison_of};
-use graspbed::testbed::runner::{ModelPool, RunOptions, run_scenarios_in};
+use graspbed::testbed::runner::{Pool, RunOptions, run_scenarios_in};
 use pyo3::prelude::*;
 
 use crate::calls::long_call;
@@ -26,7 +26,7 @@ fn timeout(seconds: f64) -> PyResult<Duration> {
 
 /// Puts the model into the pool (a SPEC is started here, once, so a bad one is a
 /// `graspbed.ModelError` before any trial); returns the name runs select it by.
-fn pooled(models: &mut ModelPool, arg: ModelArg) -> PyResult<String> {
+fn pooled(models: &mut Pool, arg: ModelArg) -> PyResult<String> {
     match arg {
         ModelArg::Spec(s) => {
             models.get(&s).map_err(errors::model)?;
@@ -64,7 +64,7 @@ pub fn run(
 ) -> PyResult<(String, String)> {
     let scenarios = scenarios_arg(scenarios)?;
     let timeout = timeout(model_timeout)?;
-    let mut models = ModelPool::default();
+    let mut models = Pool::default();
     let model = model
         .map(|m| ModelArg::from_py(m, timeout))
         .transpose()?
@@ -99,7 +99,7 @@ pub fn compare(
 ) -> PyResult<(String, String, String)> {
     let scenarios = scenarios_arg(scenarios)?;
     let timeout = timeout(model_timeout)?;
-    let mut pool = ModelPool::default();
+    let mut pool = Pool::default();
     let mut names = Vec::new();
     for m in models.unwrap_or_default() {
         let arg = ModelArg::from_py(&m, timeout)?;

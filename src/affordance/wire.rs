@@ -2,15 +2,17 @@
 //! handshake, requests for one cloud or a batch (arrays as JSON or as base64 little-endian
 //! f32), their answers, and the predict / batch logic on top of a transport.
 //!
-//! The transports only move one JSON request and one JSON answer; everything about what is in
-//! them lives here, so both speak exactly the same protocol.
+//! The transports ([`crate::rpc`], shared with the grasp planners' protocol) only move one
+//! JSON request and one JSON answer; everything about what is in them lives here, so both
+//! speak exactly the same protocol, and [`RemoteModel`] is the one model type over either.
 
 use base64::engine::general_purpose::{GeneralPurpose, GeneralPurposeConfig, STANDARD};
 use base64::{DecodeError, Engine as _, alphabet};
 use serde::Deserialize;
 use serde_json::{Map, Value, json};
 
-use super::model::{MAX_BATCH, ModelError, ModelInput, ModelMetadata};
+use super::model::{AffordanceModel, MAX_BATCH, ModelError, ModelInput, ModelMetadata};
+use crate::rpc::{Channel, RpcError};
 
 /// The protocol version graspbed speaks.
 pub const PROTOCOL_VERSION: u32 = 1;
@@ -57,13 +59,7 @@ pub fn parse_handshake(text: &str) -> Result<(ModelMetadata, Features), ModelErr
     ))
 }
 
-/// At most 80 characters of `s`, for error messages quoting what a server sent.
-pub fn truncate(s: &str) -> String {
-    match s.char_indices().nth(80) {
-        Some((i, _)) => format!("{}...", &s[..i]),
-        None => s.to_string(),
-    }
-}
+pub use crate::rpc::truncate;
 
 /// One cloud's fields: `instruction`, `points` and `normals` as JSON arrays, or, in binary
 /// form, `n`, `points_b64` and `normals_b64`.
@@ -152,6 +148,16 @@ pub fn parse_response(text: &str) -> Result<Response, ModelError> {
         .map_err(|e| ModelError::Failed(format!("bad JSON `{}`: {e}", truncate(text))))
 }
 
+/// Reads an answer a channel already parsed as JSON.
+fn response_of(value: &Value) -> Result<Response, ModelError> {
+    Response::deserialize(value).map_err(|e| {
+        ModelError::Failed(format!(
+            "bad answer `{}`: {e}",
+            truncate(&value.to_string())
+        ))
+    })
+}
+
 impl Response {
     /// The scores of a one-cloud request.
     pub fn into_scores(self) -> Result<Vec<f32>, ModelError> {
@@ -178,46 +184,73 @@ impl Response {
     }
 }
 
-/// Moves one request to a server and its answer back: the part the subprocess and HTTP
-/// models do differently.
-pub trait Transport {
-    /// What the server announced.
-    fn features(&self) -> Features;
-
-    /// Sends `request` (the transport adds the `id`) and returns the parsed answer. An error
-    /// here fails every cloud of the request.
-    fn send(&self, request: Map<String, Value>) -> Result<Response, ModelError>;
+/// A model served outside graspbed, over any [`Channel`]: [`ExternalModel`] (a subprocess)
+/// and [`HttpModel`] (a URL) are this type.
+///
+/// [`ExternalModel`]: super::external::ExternalModel
+/// [`HttpModel`]: super::http::HttpModel
+pub struct RemoteModel<C: Channel> {
+    channel: C,
+    metadata: ModelMetadata,
+    features: Features,
 }
 
-/// Scores for one cloud over `transport`.
-pub fn predict(transport: &impl Transport, input: &ModelInput) -> Result<Vec<f32>, ModelError> {
-    transport
-        .send(request(input, transport.features()))?
-        .into_scores()
-}
-
-/// Scores for several clouds over `transport`: batch requests of at most [`MAX_BATCH`] clouds
-/// when the server announced `batch`, one request per cloud otherwise.
-pub fn predict_batch(
-    transport: &impl Transport,
-    inputs: &[ModelInput],
-) -> Vec<Result<Vec<f32>, ModelError>> {
-    let features = transport.features();
-    if !features.batch {
-        return inputs.iter().map(|i| predict(transport, i)).collect();
-    }
-    inputs
-        .chunks(MAX_BATCH)
-        .flat_map(|chunk| {
-            match transport
-                .send(batch_request(chunk, features))
-                .and_then(|r| r.into_batch(chunk.len()))
-            {
-                Ok(results) => results,
-                Err(e) => vec![Err(e); chunk.len()],
-            }
+impl<C: Channel> RemoteModel<C> {
+    /// The model on `channel`, once its handshake is read.
+    pub fn on(channel: C) -> Result<RemoteModel<C>, ModelError> {
+        let (metadata, features) = parse_handshake(channel.handshake())?;
+        Ok(RemoteModel {
+            channel,
+            metadata,
+            features,
         })
-        .collect()
+    }
+
+    /// What the server announced.
+    pub fn features(&self) -> Features {
+        self.features
+    }
+
+    /// Sends `request`; an error here fails every cloud of the request.
+    fn send(&self, request: Map<String, Value>) -> Result<Response, ModelError> {
+        let answer = self.channel.call(request).map_err(failed)?;
+        response_of(&answer)
+    }
+}
+
+/// A transport's failure as a model's.
+fn failed(e: RpcError) -> ModelError {
+    ModelError::Failed(e.0)
+}
+
+impl<C: Channel> AffordanceModel for RemoteModel<C> {
+    fn metadata(&self) -> ModelMetadata {
+        self.metadata.clone()
+    }
+
+    fn predict(&self, input: &ModelInput) -> Result<Vec<f32>, ModelError> {
+        self.send(request(input, self.features))?.into_scores()
+    }
+
+    /// Batch requests of at most [`MAX_BATCH`] clouds when the server announced `batch`, one
+    /// request per cloud otherwise.
+    fn predict_batch(&self, inputs: &[ModelInput]) -> Vec<Result<Vec<f32>, ModelError>> {
+        if !self.features.batch {
+            return inputs.iter().map(|i| self.predict(i)).collect();
+        }
+        inputs
+            .chunks(MAX_BATCH)
+            .flat_map(|chunk| {
+                match self
+                    .send(batch_request(chunk, self.features))
+                    .and_then(|r| r.into_batch(chunk.len()))
+                {
+                    Ok(results) => results,
+                    Err(e) => vec![Err(e); chunk.len()],
+                }
+            })
+            .collect()
+    }
 }
 
 /// Little-endian bytes of `values`, base64-encoded.

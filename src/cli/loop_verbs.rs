@@ -53,7 +53,9 @@ pub struct RunArgs {
     /// Model SPEC instead of the scenarios' (expectations are then not judged).
     #[arg(long)]
     model: Option<String>,
-    /// Policy instead of the scenarios': centroid, random, antipodal, affordance.
+    /// Policy instead of the scenarios': centroid, random, antipodal, affordance, or an
+    /// outside planner: "external:PROGRAM ARG..." or http://HOST:PORT/PATH
+    /// (docs/policy-protocol.md).
     #[arg(long)]
     policy: Option<String>,
     /// Report folder: report.json, summary.md, pictures.
@@ -107,9 +109,14 @@ pub struct CompareArgs {
     /// Scenario files or folders of them.
     #[arg(required = true)]
     scenarios: Vec<PathBuf>,
-    /// Policies, comma separated: centroid, random, antipodal, affordance.
-    #[arg(long, value_delimiter = ',', required = true)]
+    /// Policies, comma separated: centroid, random, antipodal, affordance (use `--policy`
+    /// for a SPEC with commas in it).
+    #[arg(long, value_delimiter = ',', required_unless_present = "policy")]
     policies: Vec<String>,
+    /// One policy, repeatable: a name or an outside planner's SPEC ("external:PROGRAM
+    /// ARG...", http://HOST:PORT/PATH); taken whole, commas and all, after `--policies`.
+    #[arg(long)]
+    policy: Vec<String>,
     /// Model SPECs, comma separated (default: each scenario's own).
     #[arg(long, value_delimiter = ',')]
     models: Vec<String>,
@@ -130,7 +137,7 @@ pub fn compare(a: CompareArgs, out: &mut String) -> anyhow::Result<()> {
     let shard = Shard::resolve(a.shard).map_err(anyhow::Error::msg)?;
     let options = CompareOptions {
         scenarios: scenario_files(&a.scenarios)?,
-        policies: a.policies,
+        policies: a.policies.into_iter().chain(a.policy).collect(),
         models: a.models,
         trials: a.trials,
         shard: shard.is_partial().then_some(shard),

@@ -15,6 +15,9 @@ pub enum TaskFailure {
     ModelError,
     /// The policy proposed no grasp.
     NoGraspFound,
+    /// An outside planner failed (crashed, hung, reported an error) or answered grasps that
+    /// are not usable (not finite, not a rotation, a width outside the opening).
+    PlannerError,
     /// The grasp failed physically.
     Physical(FailureCause),
     /// Held, but the contacts missed the instructed region.
@@ -30,6 +33,7 @@ impl TaskFailure {
         match self {
             TaskFailure::ModelError => "ModelError",
             TaskFailure::NoGraspFound => "NoGraspFound",
+            TaskFailure::PlannerError => "PlannerError",
             TaskFailure::Physical(c) => c.name(),
             TaskFailure::WrongRegion => "WrongRegion",
             TaskFailure::Crashed => "Crashed",
@@ -39,7 +43,13 @@ impl TaskFailure {
     /// Every cause's name, for checking what a scenario expects.
     pub fn all_names() -> Vec<&'static str> {
         use FailureCause::*;
-        let mut out = vec!["ModelError", "NoGraspFound", "WrongRegion", "Crashed"];
+        let mut out = vec![
+            "ModelError",
+            "NoGraspFound",
+            "PlannerError",
+            "WrongRegion",
+            "Crashed",
+        ];
         out.extend(
             [
                 CollisionAtStart,

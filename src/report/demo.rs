@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use crate::progress::Progress;
 use crate::testbed::compare::{Comparison, ComparisonPart, cell_trials};
 use crate::testbed::episode::ScenarioAssets;
-use crate::testbed::runner::{Cell, ModelPool, RunPlan, run_cells};
+use crate::testbed::runner::{Cell, Pool, RunPlan, run_cells};
 use crate::testbed::scenario::Scenario;
 
 /// The demo's scenario: the asset folder's (`--assets`, `$GRASPBED_HOME`) or the embedded one.
@@ -63,7 +63,7 @@ impl std::fmt::Display for DemoResult {
 pub fn run_demo(trials: usize, out: &Path, progress: &dyn Progress) -> anyhow::Result<DemoResult> {
     let file = crate::asset::locate(Path::new(DEMO_SCENARIO), &[], crate::asset::Want::File)?;
     let assets = ScenarioAssets::load(Scenario::load(&file)?)?;
-    let mut models = ModelPool::default();
+    let mut models = Pool::default();
     let mut cells = Vec::new();
     for p in DEMO_POLICIES {
         for m in DEMO_MODELS {

@@ -247,19 +247,14 @@ pub fn bench_loop(
         anyhow::bail!("--trials, --threads and --views must be at least 1");
     }
     use super::episode::{ScenarioAssets, run_episode};
-    use super::runner::{Cell, ModelPool};
+    use super::runner::{Cell, Pool};
     let mut scenario = super::scenario::Scenario::load(scenario)?;
     if let Some(n) = views {
         scenario.cameras.truncate(n.max(1));
     }
     let assets = ScenarioAssets::load(scenario)?;
     let s = &assets.scenario;
-    let cell = Cell::new(
-        s,
-        &s.policy.value,
-        &s.model.value,
-        &mut ModelPool::default(),
-    )?;
+    let cell = Cell::new(s, &s.policy.value, &s.model.value, &mut Pool::default())?;
     let pool = |n: usize| rayon::ThreadPoolBuilder::new().num_threads(n).build();
     // Warm up: the mesh BVHs and the parry surface meshes are built on first use.
     run_episode(&assets, cell.policy.as_ref(), &cell.model, 0, false);

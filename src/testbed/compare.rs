@@ -13,9 +13,7 @@ use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
 use super::episode::ScenarioAssets;
-use super::runner::{
-    Cell, CellKey, CellResult, CellSummary, ModelPool, RunPlan, TrialStats, run_cells,
-};
+use super::runner::{Cell, CellKey, CellResult, CellSummary, Pool, RunPlan, TrialStats, run_cells};
 use super::scenario::Scenario;
 use crate::io::write_atomic;
 use crate::progress::{Cancelled, Progress};
@@ -100,16 +98,16 @@ pub fn run_comparison(
         .iter()
         .map(|f| Scenario::load(f))
         .collect::<Result<Vec<_>, _>>()?;
-    run_comparison_of(scenarios, options, &mut ModelPool::default(), progress)
+    run_comparison_of(scenarios, options, &mut Pool::default(), progress)
 }
 
 /// Runs a comparison of scenarios given as values (loaded or built in code) instead of
-/// `options.scenarios`, taking models from `models` first (see [`ModelPool::insert`]): how a
+/// `options.scenarios`, taking models from `models` first (see [`Pool::insert`]): how a
 /// caller compares models that have no SPEC string.
 pub fn run_comparison_of(
     scenarios: Vec<Scenario>,
     options: &CompareOptions,
-    models: &mut ModelPool,
+    models: &mut Pool,
     progress: &dyn Progress,
 ) -> Result<ComparisonPart, CompareError> {
     check_options(options)?;

@@ -22,8 +22,8 @@ use crate::grasp::score::{
     TaskFailure, TaskScore, score_outcome, score_unexecuted, touching_contacts,
 };
 use crate::grasp::{
-    CameraView, Grasp, GraspPolicy, GripperGeometry, Observation, PlannedGrasp, TrialConfig,
-    TrialOutcome, execute_grasp,
+    CameraView, Grasp, GraspPolicy, GripperGeometry, Observation, PlannedGrasp, PolicyError,
+    TrialConfig, TrialOutcome, execute_grasp,
 };
 use crate::seed::derive_seed;
 use crate::sensor::render::{MeshBvhCache, RenderScene};
@@ -355,13 +355,12 @@ fn episode(
             );
         }
         Err(e) => {
+            let failure = match e {
+                PolicyError::Planner(_) => TaskFailure::PlannerError,
+                _ => TaskFailure::NoGraspFound,
+            };
             return (
-                unexecuted(
-                    TaskFailure::NoGraspFound,
-                    e.to_string(),
-                    observed.observed,
-                    timings,
-                ),
+                unexecuted(failure, e.to_string(), observed.observed, timings),
                 None,
             );
         }

@@ -12,8 +12,9 @@ use super::episode::{Capture, ScenarioAssets, TrialRecord, run_episode};
 use super::scenario::{Expect, Scenario, ScenarioError};
 use super::stats::{Z95, rate, wilson_interval};
 use crate::affordance::model::{Model, ModelMetadata};
+use crate::grasp::GraspPolicy;
+use crate::grasp::policy::policy_from_spec;
 use crate::grasp::score::TaskFailure;
-use crate::grasp::{GraspPolicy, policy_by_name};
 use crate::progress::{Cancelled, Progress};
 
 /// A policy and a model, by name and SPEC.
@@ -240,8 +241,8 @@ pub struct CellResult {
 pub struct Cell {
     /// Its key.
     pub key: CellKey,
-    /// The policy.
-    pub policy: Box<dyn GraspPolicy>,
+    /// The policy (shared: an outside planner is one server for the whole run).
+    pub policy: Arc<dyn GraspPolicy>,
     /// The model.
     pub model: Model,
 }
@@ -253,7 +254,7 @@ impl Cell {
         scenario: &Scenario,
         policy: &str,
         spec: &str,
-        models: &mut ModelPool,
+        pool: &mut Pool,
     ) -> Result<Cell, ScenarioError> {
         let line_of = |value: &str, located: &super::scenario::Located| {
             if located.value == value {
@@ -263,15 +264,15 @@ impl Cell {
             }
         };
         let field = crate::error::field;
-        let policy_box = policy_by_name(policy).map_err(|e| {
+        let policy_arc = pool.policy(policy).map_err(|message| {
             ScenarioError::invalid_at(
                 &scenario.file,
                 line_of(policy, &scenario.policy),
                 field("policy"),
-                e.to_string(),
+                message,
             )
         })?;
-        let model = models.get(spec).map_err(|message| {
+        let model = pool.get(spec).map_err(|message| {
             ScenarioError::invalid_at(
                 &scenario.file,
                 line_of(spec, &scenario.model),
@@ -285,7 +286,7 @@ impl Cell {
                 policy: policy.into(),
                 model: spec.into(),
             },
-            policy: policy_box,
+            policy: policy_arc,
             model,
         })
     }
@@ -301,7 +302,7 @@ impl Cell {
                 policy: policy.name().into(),
                 model: model.metadata().name,
             },
-            policy,
+            policy: policy.into(),
             model,
         }
     }
@@ -329,14 +330,19 @@ pub fn run_cell(
     Ok(results?.remove(0))
 }
 
-/// Models started once per SPEC and shared by every cell that names them (an external
-/// server is one process for the whole run).
+/// Models and policies started once per SPEC and shared by every cell that names them (an
+/// external model or planner is one process for the whole run), and in-process ones (a
+/// Python callable, one built in code) selected by a name.
 #[derive(Default)]
-pub struct ModelPool {
+pub struct Pool {
     models: BTreeMap<String, Model>,
+    policies: BTreeMap<String, Arc<dyn GraspPolicy>>,
 }
 
-impl ModelPool {
+impl Pool {
+    /// How long an outside planner started from a SPEC may take per request.
+    pub const POLICY_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(30);
+
     /// Makes `name` select `model`: an in-process model with no SPEC string (a Python
     /// callable, a model built in code) then runs wherever a SPEC is taken, by that name.
     pub fn insert(&mut self, name: &str, model: Model) {
@@ -356,6 +362,29 @@ impl ModelPool {
         let m = Model::from_spec(spec).map_err(|e| e.to_string())?;
         self.models.insert(spec.to_string(), m.clone());
         Ok(m)
+    }
+
+    /// Makes `name` select `policy` wherever a policy SPEC is taken.
+    pub fn insert_policy(&mut self, name: &str, policy: Arc<dyn GraspPolicy>) {
+        self.policies.insert(name.to_string(), policy);
+    }
+
+    /// Whether `name` already selects a policy.
+    pub fn contains_policy(&self, name: &str) -> bool {
+        self.policies.contains_key(name)
+    }
+
+    /// The policy of `spec` (a shipped name, `external:...`, `http://...`), started on first
+    /// use with [`Pool::POLICY_TIMEOUT`].
+    pub fn policy(&mut self, spec: &str) -> Result<Arc<dyn GraspPolicy>, String> {
+        if let Some(p) = self.policies.get(spec) {
+            return Ok(p.clone());
+        }
+        let p: Arc<dyn GraspPolicy> = policy_from_spec(spec, Pool::POLICY_TIMEOUT)
+            .map_err(|e| e.to_string())?
+            .into();
+        self.policies.insert(spec.to_string(), p.clone());
+        Ok(p)
     }
 }
 
@@ -491,15 +520,15 @@ pub fn run_scenarios_of(
     options: &RunOptions,
     progress: &dyn Progress,
 ) -> Result<ScenarioRun, RunError> {
-    run_scenarios_in(scenarios, options, &mut ModelPool::default(), progress)
+    run_scenarios_in(scenarios, options, &mut Pool::default(), progress)
 }
 
 /// Runs scenarios as [`run_scenarios_of`] does, taking models from `models` first: a model
-/// put there with [`ModelPool::insert`] runs when `options.model` (or a scenario) names it.
+/// put there with [`Pool::insert`] runs when `options.model` (or a scenario) names it.
 pub fn run_scenarios_in(
     scenarios: Vec<Scenario>,
     options: &RunOptions,
-    models: &mut ModelPool,
+    models: &mut Pool,
     progress: &dyn Progress,
 ) -> Result<ScenarioRun, RunError> {
     let scenarios = scenarios

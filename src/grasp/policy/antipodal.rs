@@ -63,6 +63,15 @@ impl Antipodal {
     pub fn new(options: AntipodalOptions) -> Self {
         Antipodal { options }
     }
+
+    /// `affordance` with a score threshold, `antipodal` without.
+    fn static_name(&self) -> &'static str {
+        if self.options.score_threshold.is_some() {
+            "affordance"
+        } else {
+            "antipodal"
+        }
+    }
 }
 
 /// The cloud as the pair search reads it.
@@ -87,12 +96,8 @@ struct Pair {
 }
 
 impl GraspPolicy for Antipodal {
-    fn name(&self) -> &'static str {
-        if self.options.score_threshold.is_some() {
-            "affordance"
-        } else {
-            "antipodal"
-        }
+    fn name(&self) -> &str {
+        self.static_name()
     }
 
     fn uses_scores(&self) -> bool {
@@ -107,7 +112,7 @@ impl GraspPolicy for Antipodal {
     ) -> Result<Vec<PlannedGrasp>, PolicyError> {
         let o = &self.options;
         let scores = match (o.score_threshold, observation.scores) {
-            (Some(_), None) => return Err(PolicyError::NeedsScores(self.name())),
+            (Some(_), None) => return Err(PolicyError::NeedsScores(self.static_name())),
             (Some(t), Some(s)) => Some((t, s)),
             (None, _) => None,
         };

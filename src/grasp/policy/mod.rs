@@ -6,6 +6,9 @@
 
 mod antipodal;
 mod baseline;
+pub mod convention;
+pub mod external;
+pub mod wire;
 
 use rand_chacha::ChaCha8Rng;
 use rapier3d::math::{Pose, Rotation, Vector};
@@ -13,6 +16,8 @@ use serde::Serialize;
 
 pub use antipodal::{Antipodal, AntipodalOptions};
 pub use baseline::{Centroid, RandomGrasp};
+pub use convention::Convention;
+pub use external::{ExternalPolicy, HttpPolicy, RemotePolicy};
 
 use super::Grasp;
 use super::geometry::GripperGeometry;
@@ -104,12 +109,17 @@ pub enum PolicyError {
     /// The observation is unusable.
     #[error("the observation is unusable: {0}")]
     BadObservation(String),
+    /// An outside planner failed (crashed, hung, refused) or answered something unusable
+    /// (not finite, a rotation that is not orthonormal, a width outside the opening): the
+    /// trial fails as `PlannerError` with this reason.
+    #[error("{0}")]
+    Planner(String),
 }
 
 /// A grasp policy.
 pub trait GraspPolicy: Send + Sync {
     /// The policy's name as written in reports.
-    fn name(&self) -> &'static str;
+    fn name(&self) -> &str;
 
     /// Whether it reads the model's scores.
     fn uses_scores(&self) -> bool {
@@ -149,10 +159,63 @@ pub trait GraspPolicy: Send + Sync {
 /// The shipped policies' names.
 pub const POLICY_NAMES: [&str; 4] = ["centroid", "random", "antipodal", "affordance"];
 
-/// A policy name that is not one of [`POLICY_NAMES`].
+/// A policy name that is not one of [`POLICY_NAMES`] nor an outside planner's SPEC.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("unknown policy `{0}`: use {names}", names = POLICY_NAMES.join(", "))]
+#[error(
+    "unknown policy `{0}`: use {names}, \"external:PROGRAM ARG...\" or http://HOST:PORT/PATH",
+    names = POLICY_NAMES.join(", ")
+)]
 pub struct UnknownPolicy(pub String);
+
+/// Why a policy SPEC gave no policy.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum PolicySpecError {
+    /// Not a name nor a SPEC graspbed knows.
+    #[error(transparent)]
+    Unknown(#[from] UnknownPolicy),
+    /// An outside planner that could not be started or reached.
+    #[error("cannot start policy `{0}`: {1}")]
+    Start(String, String),
+}
+
+/// What a policy SPEC names, checked without starting anything (scenario files are checked
+/// when read; their planners start when they run).
+pub fn check_policy_spec(spec: &str) -> Result<(), UnknownPolicy> {
+    let s = spec.trim();
+    let remote = s
+        .strip_prefix("external:")
+        .is_some_and(|rest| !crate::rpc::parse_argv(rest).is_empty())
+        || ((s.starts_with("http://") || s.starts_with("https://")) && s.len() > "https://".len());
+    if POLICY_NAMES.contains(&s) || remote {
+        Ok(())
+    } else {
+        Err(UnknownPolicy(spec.into()))
+    }
+}
+
+/// The policy a SPEC names: a shipped policy's name ([`POLICY_NAMES`]), `external:PROGRAM
+/// ARG...` (a planner on stdin/stdout, argv split as for models, never a shell) or
+/// `http://HOST:PORT/PATH` / `https://...` (token and CA file from the environment, as for
+/// models); `timeout` is an outside planner's budget per request.
+pub fn policy_from_spec(
+    spec: &str,
+    timeout: std::time::Duration,
+) -> Result<Box<dyn GraspPolicy>, PolicySpecError> {
+    check_policy_spec(spec)?;
+    let s = spec.trim();
+    let start = |e: String| PolicySpecError::Start(s.to_string(), e);
+    if let Some(rest) = s.strip_prefix("external:") {
+        let argv = crate::rpc::parse_argv(rest);
+        return Ok(Box::new(
+            ExternalPolicy::start(argv, timeout).map_err(start)?,
+        ));
+    }
+    if s.starts_with("http://") || s.starts_with("https://") {
+        let options = crate::rpc::HttpOptions::from_env(timeout, 3);
+        return Ok(Box::new(HttpPolicy::connect(s, &options).map_err(start)?));
+    }
+    Ok(policy_by_name(s)?)
+}
 
 /// The shipped policy called `name`, with default options.
 pub fn policy_by_name(name: &str) -> Result<Box<dyn GraspPolicy>, UnknownPolicy> {

@@ -22,7 +22,7 @@ pub use builder::{ObjectSpec, ScenarioBuilder};
 
 use crate::asset::label::Affordance;
 use crate::asset::{Want, locate, locate_arg};
-use crate::grasp::policy::policy_by_name;
+use crate::grasp::policy::check_policy_spec;
 use crate::grasp::{Disturbances, TaskFailure, TrialConfig};
 use crate::sensor::DepthNoise;
 
@@ -439,7 +439,7 @@ impl Scenario {
                 )
             })?),
         };
-        if let Err(e) = policy_by_name(file.policy.get_ref()) {
+        if let Err(e) = check_policy_spec(file.policy.get_ref()) {
             return Err(v.invalid(file.policy.span(), "policy", e.to_string()));
         }
         if let Some(c) = &file.expect.cause
