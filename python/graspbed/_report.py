@@ -120,9 +120,12 @@ def run(scenario, model=None, policy=None, trials=None, seed=None, threads=None,
     ``scenario``: a :class:`graspbed.Scenario`, a scenario file or folder, or a list of them.
     ``model``: a SPEC string (``"oracle"``, ``"learned"``, ``"http://..."``), a callable
     ``f(points: ndarray[N, 3] float32, instruction: str) -> ndarray[N]`` or
-    ``graspbed.batched(f)``; default each scenario's own. ``policy``, ``trials`` and ``seed``
-    override the scenario's; ``threads`` sizes the thread pool (default: one per core).
-    A Python model's call that takes longer than ``model_timeout`` seconds fails its trial.
+    ``graspbed.batched(f)``; default each scenario's own. ``policy``: a shipped policy's name,
+    an outside planner's SPEC (``"external:python3 planner.py"``, ``"http://..."``) or a
+    callable ``f(request: dict) -> dict`` speaking docs/policy-protocol.md (arrays as numpy
+    arrays). ``policy``, ``trials`` and ``seed`` override the scenario's; ``threads`` sizes
+    the thread pool (default: one per core). A Python model's or planner's call that takes
+    longer than ``model_timeout`` seconds fails its trial.
     """
     document, table = _graspbed.run(
         scenario, model, policy, trials, seed, threads, model_timeout
@@ -132,9 +135,9 @@ def run(scenario, model=None, policy=None, trials=None, seed=None, threads=None,
 
 def compare(scenario, policies, models=None, trials=75, threads=None, model_timeout=30.0):
     """Compares ``policies`` x ``models`` on paired trials as ``graspbed compare`` does and
-    returns a :class:`ComparisonReport`. ``models`` is a list of SPEC strings and callables
-    (default: each scenario's own model)."""
-    if isinstance(policies, str):
+    returns a :class:`ComparisonReport`. ``policies`` and ``models`` are lists of names, SPEC
+    strings and callables (default models: each scenario's own)."""
+    if isinstance(policies, str) or callable(policies):
         policies = [policies]
     document, cells, table = _graspbed.compare(
         scenario, list(policies), models, trials, threads, model_timeout

@@ -10,6 +10,7 @@ mod env;
 mod errors;
 mod json;
 mod models;
+mod policies;
 mod run;
 mod scenario;
 mod single;

@@ -111,7 +111,7 @@ impl ModelArg {
 }
 
 /// `__name__` of a callable (or of its type).
-fn callable_name(f: &Bound<'_, PyAny>) -> String {
+pub(crate) fn callable_name(f: &Bound<'_, PyAny>) -> String {
     f.getattr("__name__")
         .and_then(|n| n.extract::<String>())
         .or_else(|_| f.get_type().name().map(|n| n.to_string()))
@@ -126,7 +126,7 @@ fn metadata(name: &str) -> ModelMetadata {
 }
 
 /// A Python exception as a model failure: its type and message.
-fn failure(py: Python<'_>, e: &PyErr) -> ModelError {
+pub(crate) fn failure(py: Python<'_>, e: &PyErr) -> ModelError {
     let kind = e
         .get_type(py)
         .name()
@@ -168,7 +168,7 @@ fn scores(py: Python<'_>, answer: &Bound<'_, PyAny>) -> Result<Vec<f32>, ModelEr
 }
 
 /// Runs `call` on a thread of its own and waits at most `timeout` for its answer.
-fn with_timeout<T: Send + 'static>(
+pub(crate) fn with_timeout<T: Send + 'static>(
     timeout: Duration,
     call: impl FnOnce() -> Result<T, ModelError> + Send + 'static,
 ) -> Result<T, ModelError> {
@@ -183,7 +183,7 @@ fn wait<T>(rx: &Receiver<Result<T, ModelError>>, timeout: Duration) -> Result<T,
     match rx.recv_timeout(timeout) {
         Ok(result) => result,
         Err(RecvTimeoutError::Timeout) => Err(ModelError::Failed(format!(
-            "no answer within {:.1} s (the model timeout)",
+            "no answer within {:.1} s (the timeout)",
             timeout.as_secs_f32()
         ))),
         Err(RecvTimeoutError::Disconnected) => Err(ModelError::Failed(

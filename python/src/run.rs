@@ -8,6 +8,7 @@ use std::time::Duration;
 use graspbed::testbed::compare::{CompareOptions, Comparison, run_comparison_of};
 use graspbed::testbed::runner::{Pool, RunOptions, run_scenarios_in};
 use pyo3::prelude::*;
+use pyo3::types::PyString;
 
 use crate::calls::long_call;
 use crate::models::ModelArg;
@@ -47,6 +48,37 @@ fn pooled(models: &mut Pool, arg: ModelArg) -> PyResult<String> {
     }
 }
 
+/// Puts a `policy=` argument into the pool: a SPEC (a shipped name, `external:...`,
+/// `http://...`, started here so a bad one raises before any trial) or a callable
+/// `f(request) -> answer`; returns the name runs select it by.
+fn pooled_policy(
+    pool: &mut Pool,
+    policy: &Bound<'_, PyAny>,
+    timeout: Duration,
+) -> PyResult<String> {
+    if let Ok(spec) = policy.cast::<PyString>() {
+        let spec: String = spec.extract()?;
+        pool.policy(&spec).map_err(errors::argument)?;
+        return Ok(spec);
+    }
+    if !policy.is_callable() {
+        return Err(errors::argument(format!(
+            "policy must be a name, a SPEC string or a callable f(request) -> answer, got {}",
+            policy.get_type().name()?
+        )));
+    }
+    let base = format!("python:{}", crate::models::callable_name(policy));
+    let mut name = base.clone();
+    let mut k = 2;
+    while pool.contains_policy(&name) {
+        name = format!("{base}#{k}");
+        k += 1;
+    }
+    let p = crate::policies::CallablePolicy::new(policy.clone().unbind(), name.clone(), timeout);
+    pool.insert_policy(&name, std::sync::Arc::new(p));
+    Ok(name)
+}
+
 /// Runs scenarios; returns (report.json text, the summary table).
 #[pyfunction]
 #[pyo3(signature = (scenarios, model=None, policy=None, trials=None, seed=None, threads=None,
@@ -56,7 +88,7 @@ pub fn run(
     py: Python<'_>,
     scenarios: &Bound<'_, PyAny>,
     model: Option<&Bound<'_, PyAny>>,
-    policy: Option<String>,
+    policy: Option<&Bound<'_, PyAny>>,
     trials: Option<usize>,
     seed: Option<u64>,
     threads: Option<usize>,
@@ -69,6 +101,9 @@ pub fn run(
         .map(|m| ModelArg::from_py(m, timeout))
         .transpose()?
         .map(|m| pooled(&mut models, m))
+        .transpose()?;
+    let policy = policy
+        .map(|p| pooled_policy(&mut models, p, timeout))
         .transpose()?;
     let options = RunOptions {
         trials,
@@ -91,7 +126,7 @@ pub fn run(
 pub fn compare(
     py: Python<'_>,
     scenarios: &Bound<'_, PyAny>,
-    policies: Vec<String>,
+    policies: Vec<Bound<'_, PyAny>>,
     models: Option<Vec<Bound<'_, PyAny>>>,
     trials: usize,
     threads: Option<usize>,
@@ -105,6 +140,10 @@ pub fn compare(
         let arg = ModelArg::from_py(&m, timeout)?;
         names.push(pooled(&mut pool, arg)?);
     }
+    let policies = policies
+        .iter()
+        .map(|p| pooled_policy(&mut pool, p, timeout))
+        .collect::<PyResult<Vec<_>>>()?;
     let options = CompareOptions {
         scenarios: Vec::new(),
         policies,
