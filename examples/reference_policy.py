@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """graspbed's reference grasp planner (numpy only), over JSON lines on stdin/stdout or over
-HTTP (`--http PORT`): a working planner for the protocol of docs/policy-protocol.md, and the
-misbehaving planner of graspbed's tests (tests/external_policies.rs).
+HTTP (`--http PORT`): a working planner for the protocol of docs/policy-protocol.md served by
+graspbed.serve.serve_policy's server, and the misbehaving planner of graspbed's tests
+(tests/external_policies.rs).
 
     graspbed run scenarios/mug_handle.toml --policy "external:python3 examples/reference_policy.py"
 
@@ -29,7 +30,6 @@ Misbehaviour, for the tests:
   --refuse           answer {"error": ...}
 """
 import argparse
-import base64
 import importlib.util
 import json
 import math
@@ -41,7 +41,8 @@ import numpy as np
 
 
 def load_serve():
-    """The checkout's graspbed.serve (pure Python) for its stdio and HTTP loops; with graspbed
+    """The checkout's graspbed.serve (pure Python: numpy and the standard library), loaded
+    from its file so this works before the compiled package is built; with graspbed
     installed, `from graspbed import serve` is the same module."""
     path = Path(__file__).resolve().parent.parent / "python" / "graspbed" / "serve.py"
     spec = importlib.util.spec_from_file_location("graspbed_serve", path)
@@ -56,18 +57,10 @@ CONTACT_GRASPNET_DEPTH = 0.1034  # Contact-GraspNet's base-to-fingertips distanc
 GRASPNET_DEPTH = 0.02  # the depth our GraspNet rows declare
 
 
-def array(request, key, width=3):
-    """An N x width float array from `key` (JSON) or `key_b64` (base64 little-endian f32)."""
-    if key + "_b64" in request:
-        raw = base64.b64decode(request[key + "_b64"])
-        return np.frombuffer(raw, dtype="<f4").astype(np.float64).reshape(-1, width)
-    return np.asarray(request.get(key, []), dtype=np.float64).reshape(-1, width)
-
-
 def plan(request):
     """Ranked top-down grasps as (4 x 4 TCP pose in the world, width, score), best first."""
-    points = array(request, "points")
-    scores = array(request, "scores", 1)[:, 0] if ("scores" in request or "scores_b64" in request) else None
+    points = request["points"].astype(np.float64)
+    scores = request.get("scores")
     lo, hi = request["gripper"]["opening_range"]
     finger_depth = request["gripper"]["finger_depth"]
     table_z = request["table"]["z"]
@@ -138,56 +131,24 @@ def quat_wxyz(r):
     return q
 
 
-class PolicyServer:
-    """The planner's side of the protocol, with the methods graspbed.serve's stdio and HTTP
-    loops call (handshake_text, answer, encode_answer, answer_text)."""
+def planner(args):
+    """plan() for serve_policy: the grasps in the convention, frame and form the flags ask
+    for, with the misbehaviour they ask for."""
 
-    def __init__(self, args):
-        self.args = args
-        self.served = 0
-
-    def handshake_text(self):
-        hello = {"name": "reference_policy", "version": "1.0", "protocol": 1}
-        if self.args.binary:
-            hello["binary"] = True
-        if self.args.depth:
-            hello["depth"] = True
-        return json.dumps(hello)
-
-    def encode_answer(self, answer):
-        return json.dumps(answer)
-
-    def answer_text(self, line):
-        return self.encode_answer(self.answer(json.loads(line)))
-
-    def answer(self, request):
-        self.served += 1
-        a = self.args
-        if a.crash_after is not None and self.served > a.crash_after:
-            os._exit(3)  # at once, as a crash
-        if a.hang_on is not None and self.served == a.hang_on:
-            time.sleep(3600)
-        out = {"id": request.get("id")}
-        try:
-            out.update(self.grasps(request))
-        except Exception as e:  # noqa: BLE001 - any failure is this request's error
-            out["error"] = f"{type(e).__name__}: {e}"
-        return out
-
-    def grasps(self, request):
-        a = self.args
+    def answer(request):
+        a = args
         if a.refuse:
-            return {"error": "refusing to plan"}
+            raise RuntimeError("refusing to plan")
         if a.depth:
             for cam in request["cameras"]:
-                d = array(cam, "depth", cam["width"]) if "depth_b64" in cam else np.asarray(cam["depth"])
+                d = cam["depth"]
                 assert d.shape == (cam["height"], cam["width"]), f"depth shape {d.shape}"
                 assert (d > 0).any(), "an empty depth image"
         planned = [] if a.empty else plan(request)
         world_to_frame = np.eye(4)
         if a.frame != "world":
             cam = next(c for c in request["cameras"] if c["name"] == a.frame)
-            world_to_frame = np.linalg.inv(np.asarray(cam["pose"], dtype=np.float64))
+            world_to_frame = np.linalg.inv(cam["pose"])
         poses = [world_to_frame @ in_convention(p, a.convention) for p, _, _ in planned]
         widths = [w for _, w, _ in planned]
         scores = [s for _, _, s in planned]
@@ -199,23 +160,49 @@ class PolicyServer:
             if a.too_wide:
                 widths[0] = request["gripper"]["opening_range"][1] + 0.05
         if a.unknown_convention:
-            return {"convention": "dexnet", "grasps": [{"matrix": p.tolist()} for p in poses]}
+            return {"convention": "dexnet", "grasps": [{"matrix": p} for p in poses]}
         if a.convention == "graspnet":
             rows = [[s, w, 0.02, GRASPNET_DEPTH, *p[:3, :3].ravel(), *p[:3, 3], -1]
                     for p, w, s in zip(poses, widths, scores)]
             return {"frame": a.frame, "grasp_group": rows}
         if a.convention == "contact_graspnet":
-            return {"frame": a.frame, "pred_grasps_cam": [p.tolist() for p in poses],
-                    "scores": scores, "gripper_openings": widths}
+            return {"frame": a.frame, "pred_grasps_cam": poses, "scores": scores,
+                    "gripper_openings": widths}
         grasps = []
         for p, w, s in zip(poses, widths, scores):
             g = {"width": w, "score": s}
             if a.quat:
-                g["xyz"], g["quat_wxyz"] = p[:3, 3].tolist(), quat_wxyz(p[:3, :3])
+                g["xyz"], g["quat_wxyz"] = p[:3, 3], quat_wxyz(p[:3, :3])
             else:
-                g["matrix"] = p.tolist()
+                g["matrix"] = p
             grasps.append(g)
         return {"frame": a.frame, "grasps": grasps}
+
+    return answer
+
+
+class Misbehaving(serve.PlannerServer):
+    """graspbed.serve's planner server, crashing, hanging or writing NaN as the flags say."""
+
+    def __init__(self, args):
+        super().__init__(planner(args), binary=args.binary, depth=args.depth,
+                         name="reference_policy", version="1.0")
+        self.args = args
+        self.served = 0
+
+    def answer(self, request):
+        self.served += 1
+        if self.args.crash_after is not None and self.served > self.args.crash_after:
+            os._exit(3)  # at once, as a crash: no answer
+        if self.args.hang_on is not None and self.served == self.args.hang_on:
+            time.sleep(3600)
+        return super().answer(request)
+
+    def encode_answer(self, answer):
+        if self.args.nan:
+            # As a naive server writes it: Python's json writes NaN, which is not JSON.
+            return json.dumps(answer, default=serve._plain)
+        return super().encode_answer(answer)
 
 
 def main():
@@ -236,7 +223,7 @@ def main():
     ap.add_argument("--refuse", action="store_true")
     ap.add_argument("--http", type=int, default=None, help="serve HTTP on 127.0.0.1:PORT")
     args = ap.parse_args()
-    server = PolicyServer(args)
+    server = Misbehaving(args)
     if args.http is None:
         serve.serve_stdio(server)
     else:

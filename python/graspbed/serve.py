@@ -1,5 +1,6 @@
-"""Serve a Python affordance model to graspbed: the external-model protocol
-(docs/model-protocol.md) around a function, over JSON lines on stdin/stdout or over HTTP.
+"""Serve a Python affordance model or grasp planner to graspbed: the external-model protocol
+(docs/model-protocol.md) or the planner protocol (docs/policy-protocol.md) around a function,
+over JSON lines on stdin/stdout or over HTTP.
 
 Use it when the model lives in another Python environment than graspbed (another machine, a
 GPU box, a conda environment with its own torch): a five-line file is the whole server::
@@ -14,6 +15,11 @@ GPU box, a conda environment with its own torch): a five-line file is the whole 
 
 and graspbed runs it with ``--model "external:python3 model.py"`` (stdio), or, after
 ``serve(predict, http=8000)``, with ``--model http://127.0.0.1:8000/predict``.
+
+A grasp planner is served the same way with :func:`serve_policy`: ``plan(request) -> answer``
+takes the request as a dict with numpy arrays and returns ``{"grasps": [...]}`` (or GraspNet's
+``grasp_group``, or Contact-GraspNet's ``pred_grasps_cam``); graspbed runs it with
+``--policy "external:python3 planner.py"``.
 
 This module is the one Python implementation of the server side; it needs only numpy and the
 standard library (no web framework), and never the compiled graspbed extension, so it works in
@@ -224,19 +230,27 @@ def _json_type(value: Any) -> str:
     )
 
 
-def _array_b64(cloud: dict, key: str, n: int, where: str) -> np.ndarray:
-    """An N x 3 float32 array from standard padded base64 of little-endian f32."""
-    text = cloud.get(key)
+def _f32_b64(text: Any, key: str, where: str) -> np.ndarray:
+    """A flat float32 array from standard padded base64 of little-endian f32."""
     if not isinstance(text, str):
         raise RequestError(f"{where} has no string `{key}`")
     try:
         raw = base64.b64decode(text, validate=True)
     except (binascii.Error, ValueError) as e:
         raise RequestError(f"{where}: `{key}` is not base64: {e}") from None
-    if len(raw) != 12 * n:
-        raise RequestError(f"{where}: `{key}` holds {len(raw)} bytes, not 3 x n x 4 = {12 * n}")
-    # frombuffer views the read-only bytes: copy, so that predict gets an array it may change.
-    return np.frombuffer(raw, dtype="<f4").reshape(n, 3).astype(np.float32)
+    if len(raw) % 4:
+        raise RequestError(f"{where}: `{key}` holds {len(raw)} bytes, not a whole number of f32")
+    # frombuffer views the read-only bytes: copy, so that the caller gets an array it may change.
+    return np.frombuffer(raw, dtype="<f4").astype(np.float32)
+
+
+def _array_b64(cloud: dict, key: str, n: int, where: str) -> np.ndarray:
+    """An N x 3 float32 array from standard padded base64 of little-endian f32."""
+    flat = _f32_b64(cloud.get(key), key, where)
+    if len(flat) != 3 * n:
+        raise RequestError(
+            f"{where}: `{key}` holds {4 * len(flat)} bytes, not 3 x n x 4 = {12 * n}")
+    return flat.reshape(n, 3)
 
 
 def _array_json(value: Any, where: str) -> np.ndarray:
@@ -388,6 +402,132 @@ def make_http_server(server: ModelServer, address: tuple):
     return httpd
 
 
+#: The request's arrays of points, as (N, 3) float32 arrays for a planner.
+_POINT_ARRAYS = ("points", "normals", "obstacles")
+
+
+def decode_policy_request(request: dict) -> dict:
+    """A planner's request (docs/policy-protocol.md) with its arrays as numpy arrays, whether
+    they came as JSON lists or as base64 (``*_b64``): ``points``, ``normals`` and
+    ``obstacles`` (N, 3) float32, ``scores`` (N,) float32, ``instance_ids`` (N,) int64, and
+    for each camera ``K`` (3, 3) and ``pose`` (4, 4) float64 and ``depth`` (H, W) float32."""
+    out = dict(request)
+    for key in _POINT_ARRAYS + ("scores",):
+        shape = (-1,) if key == "scores" else (-1, 3)
+        if key + "_b64" in out:
+            out[key] = _f32_b64(out.pop(key + "_b64"), key + "_b64", "the request").reshape(shape)
+        elif key in out:
+            out[key] = np.asarray(out[key], dtype=np.float32).reshape(shape)
+    if "instance_ids" in out:
+        out["instance_ids"] = np.asarray(out["instance_ids"], dtype=np.int64)
+    cameras = []
+    for camera in out.get("cameras", []):
+        c = dict(camera)
+        c["K"] = np.asarray(c["K"], dtype=np.float64)
+        c["pose"] = np.asarray(c["pose"], dtype=np.float64)
+        if "depth_b64" in c:
+            flat = _f32_b64(c.pop("depth_b64"), "depth_b64", f"camera `{c.get('name')}`")
+            c["depth"] = flat.reshape(c["height"], c["width"])
+        elif "depth" in c:
+            c["depth"] = np.asarray(c["depth"], dtype=np.float32)
+        cameras.append(c)
+    out["cameras"] = cameras
+    return out
+
+
+def _plain(value):
+    """numpy arrays and scalars (and torch tensors) as JSON values."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if hasattr(value, "detach") and hasattr(value, "cpu"):
+        return value.detach().cpu().numpy().tolist()
+    raise TypeError(f"{type(value).__name__} is not JSON serialisable")
+
+
+def encode_policy_answer(answer: dict) -> str:
+    """A planner's answer as JSON text: numpy arrays and scalars become lists and numbers; a
+    NaN is refused here (JSON has none) rather than written as invalid JSON."""
+    return json.dumps(answer, default=_plain, allow_nan=False)
+
+
+class PlannerServer:
+    """The planner protocol (docs/policy-protocol.md) around ``plan(request) -> answer``,
+    without a transport; :func:`serve_policy` runs one over stdio or HTTP. ``plan`` gets the
+    request decoded by :func:`decode_policy_request` and returns the answer without its
+    ``id`` (``{"grasps": [...]}``, ``{"grasp_group": ...}``, ``{"pred_grasps_cam": ...}``);
+    an exception is that request's ``error``, which graspbed records as ``PlannerError``.
+    Calls are one at a time (HTTP requests arrive on several threads)."""
+
+    def __init__(self, plan: Callable[[dict], dict], binary: bool = True, depth: bool = False,
+                 name: Optional[str] = None, version: str = "1"):
+        if not callable(plan):
+            raise TypeError(f"plan must be callable, not {type(plan).__name__}")
+        self.plan = plan
+        self.binary = bool(binary)
+        self.depth = bool(depth)
+        self.name = name or getattr(plan, "__name__", type(plan).__name__)
+        self.version = str(version)
+        self._lock = threading.Lock()
+
+    def handshake(self) -> dict:
+        hello = {"name": self.name, "version": self.version, "protocol": PROTOCOL_VERSION}
+        if self.binary:
+            hello["binary"] = True
+        if self.depth:
+            hello["depth"] = True
+        return hello
+
+    def handshake_text(self) -> str:
+        return json.dumps(self.handshake())
+
+    def answer(self, request: Any) -> dict:
+        """The answer to one parsed request; never raises."""
+        if not isinstance(request, dict):
+            return {"id": None, "error": f"bad request: not a JSON object but {_json_type(request)}"}
+        rid = request.get("id")
+        try:
+            decoded = decode_policy_request(request)
+            with self._lock:
+                answer = self.plan(decoded)
+            if not isinstance(answer, dict):
+                raise TypeError(f"plan returned {type(answer).__name__}, not a dict")
+        except Exception as e:  # noqa: BLE001 - any failure is this request's error
+            return {"id": rid, "error": _describe(e)}
+        return {**answer, "id": rid}
+
+    def encode_answer(self, answer: dict) -> str:
+        try:
+            return encode_policy_answer(answer)
+        except (TypeError, ValueError) as e:
+            return json.dumps({"id": answer.get("id"), "error": f"the answer is not JSON: {e}"})
+
+    def answer_text(self, text: str) -> str:
+        try:
+            request = json.loads(text)
+        except ValueError as e:
+            return self.encode_answer({"id": None, "error": f"bad request: not JSON ({e})"})
+        return self.encode_answer(self.answer(request))
+
+
+def serve_policy(
+    plan: Callable[[dict], dict],
+    http: Union[int, str, None] = None,
+    *,
+    binary: bool = True,
+    depth: bool = False,
+    name: Optional[str] = None,
+    version: str = "1",
+) -> None:
+    """Serves a grasp planner to graspbed until stdin closes (stdio) or Ctrl-C (HTTP):
+    ``--policy "external:python3 planner.py"`` or, with ``http=PORT``,
+    ``--policy http://127.0.0.1:PORT/plan``. ``depth=True`` asks for each camera's depth
+    image. See :class:`PlannerServer` for what ``plan`` gets and returns."""
+    _run(PlannerServer(plan, binary=binary, depth=depth, name=name, version=version), http,
+         "plan")
+
+
 def serve(
     predict: Callable[..., Any],
     batch: bool = False,
@@ -419,7 +559,12 @@ def serve(
     On stdio the protocol owns stdout, so anything else written there (print() in predict)
     goes to stderr instead.
     """
-    server = ModelServer(predict, batch=batch, binary=binary, name=name, version=version)
+    _run(ModelServer(predict, batch=batch, binary=binary, name=name, version=version), http,
+         "predict")
+
+
+def _run(server, http, path: str) -> None:
+    """Runs a model or planner server over stdio, or over HTTP with its URL on stderr."""
     try:
         if http is None:
             serve_stdio(server)
@@ -427,7 +572,7 @@ def serve(
         httpd = make_http_server(server, parse_address(http))
         host, port = httpd.server_address[:2]
         print(
-            f"graspbed.serve: `{server.name}` on http://{host}:{port}/predict "
+            f"graspbed.serve: `{server.name}` on http://{host}:{port}/{path} "
             "(GET: the handshake, POST: requests)",
             file=sys.stderr,
             flush=True,

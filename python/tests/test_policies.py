@@ -65,3 +65,37 @@ def test_policy_specs_and_comparisons_take_outside_planners(scenario):
         graspbed.run(scenario, policy="antipodall", trials=1)
     with pytest.raises(graspbed.ArgumentError, match="policy must be"):
         graspbed.run(scenario, policy=42, trials=1)
+
+
+PLANNER_FILE = '''
+import numpy as np
+from graspbed.serve import serve_policy
+
+def plan(request):
+    for camera in request["cameras"]:
+        assert camera["depth"].shape == (camera["height"], camera["width"]), camera["depth"].shape
+        assert camera["depth"].dtype == np.float32 and (camera["depth"] > 0).any()
+    assert request["points"].dtype == np.float32 and request["points"].shape[1] == 3
+    best = request["points"][int(np.argmax(request["scores"]))]
+    pose = np.eye(4)
+    pose[:3, :3] = [[-1, 0, 0], [0, 1, 0], [0, 0, -1]]
+    pose[:3, 3] = best
+    # In the first camera's frame, as camera-cloud planners answer.
+    in_camera = np.linalg.inv(request["cameras"][0]["pose"]) @ pose
+    return {"frame": "cam0", "grasps": [{"matrix": in_camera, "width": 0.06, "score": 0.5}]}
+
+serve_policy(plan, binary=True, depth=True, name="served_top_down")
+'''
+
+
+def test_a_planner_served_with_serve_policy_runs_as_a_callable_does(scenario, tmp_path):
+    planner = tmp_path / "planner.py"
+    planner.write_text(PLANNER_FILE)
+    served = graspbed.run(scenario, policy=f"external:{sys.executable} {planner}", trials=2,
+                          seed=2)
+    called = graspbed.run(scenario, policy=top_down, trials=2, seed=2)
+    for a, b in zip(served.records, called.records):
+        assert a["error"] is None, a["error"]
+        ga, gb = a["executed"]["planned"]["grasp"], b["executed"]["planned"]["grasp"]
+        assert np.allclose(ga["tcp"]["xyz"], gb["tcp"]["xyz"], atol=1e-5), (ga, gb)
+        assert a["score"]["held"] == b["score"]["held"]
