@@ -19,6 +19,8 @@ How it answers (to test graspbed's readers of each convention):
   --quat             graspbed convention only: `xyz` + `quat_wxyz` instead of `matrix`
   --binary           announce "binary": true (arrays arrive as base64 little-endian f32)
   --depth            announce "depth": true (each camera's depth image arrives; checked)
+  --batch            announce "batch": true (several trials' observations per request)
+  --batch-log FILE   append each request's number of observations to FILE
 Misbehaviour, for the tests:
   --crash-after N    exit, as a crash, on the request after the first N
   --hang-on N        never answer request number N (1-based)
@@ -185,7 +187,9 @@ class Misbehaving(serve.PlannerServer):
     """graspbed.serve's planner server, crashing, hanging or writing NaN as the flags say."""
 
     def __init__(self, args):
-        super().__init__(planner(args), binary=args.binary, depth=args.depth,
+        one = planner(args)
+        plan = (lambda requests: [one(r) for r in requests]) if args.batch else one
+        super().__init__(plan, binary=args.binary, depth=args.depth, batch=args.batch,
                          name="reference_policy", version="1.0")
         self.args = args
         self.served = 0
@@ -196,6 +200,9 @@ class Misbehaving(serve.PlannerServer):
             os._exit(3)  # at once, as a crash: no answer
         if self.args.hang_on is not None and self.served == self.args.hang_on:
             time.sleep(3600)
+        if self.args.batch_log is not None:
+            with open(self.args.batch_log, "a") as log:
+                log.write(f"{len(request.get('batch', [request]))}\n")
         return super().answer(request)
 
     def encode_answer(self, answer):
@@ -213,6 +220,8 @@ def main():
     ap.add_argument("--quat", action="store_true")
     ap.add_argument("--binary", action="store_true")
     ap.add_argument("--depth", action="store_true")
+    ap.add_argument("--batch", action="store_true")
+    ap.add_argument("--batch-log", default=None)
     ap.add_argument("--crash-after", type=int, default=None)
     ap.add_argument("--hang-on", type=int, default=None)
     ap.add_argument("--nan", action="store_true")

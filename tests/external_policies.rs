@@ -284,3 +284,51 @@ fn the_reference_planner_answers_over_http_as_over_stdio() {
     .unwrap();
     assert_eq!(handshake["protocol"], 1);
 }
+
+#[test]
+fn a_batch_planner_gets_concurrent_trials_together_and_answers_as_alone() {
+    let dir = common::temp_dir("policy_batch");
+    let log = dir.join("batches.txt");
+    let log_arg = log.to_str().unwrap().to_string();
+    let batched = planner(
+        &["--batch", "--batch-log", &log_arg],
+        Duration::from_secs(20),
+    )
+    .batching(8, Duration::from_millis(500));
+    assert!(batched.info().batch);
+    let alone = ask(&planner(&[], Duration::from_secs(20))).unwrap();
+    // Four trials planning at once: one request carries several of them.
+    let answers: Vec<_> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..4).map(|_| s.spawn(|| ask(&batched))).collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for a in answers {
+        assert_eq!(a.unwrap(), alone);
+    }
+    let sizes: Vec<usize> = std::fs::read_to_string(&log)
+        .unwrap()
+        .lines()
+        .map(|l| l.parse().unwrap())
+        .collect();
+    assert_eq!(sizes.iter().sum::<usize>(), 4, "{sizes:?}");
+    assert!(sizes.iter().any(|&n| n > 1), "no batch gathered: {sizes:?}");
+    // In the loop, on two threads, the records are those of the planner asked one by one.
+    let assets = knife(4);
+    let strip = |r: &TrialRecord| {
+        let mut v = serde_json::to_value(r).unwrap();
+        v.as_object_mut().unwrap().remove("timings");
+        v
+    };
+    let one: Vec<_> = records(&assets, &spec(""), 4).iter().map(strip).collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let many: Vec<_> = pool.install(|| {
+        records(&assets, &spec("--batch"), 4)
+            .iter()
+            .map(strip)
+            .collect()
+    });
+    assert_eq!(one, many);
+}

@@ -460,13 +460,14 @@ class PlannerServer:
     an exception is that request's ``error``, which graspbed records as ``PlannerError``.
     Calls are one at a time (HTTP requests arrive on several threads)."""
 
-    def __init__(self, plan: Callable[[dict], dict], binary: bool = True, depth: bool = False,
-                 name: Optional[str] = None, version: str = "1"):
+    def __init__(self, plan: Callable[[Any], Any], binary: bool = True, depth: bool = False,
+                 name: Optional[str] = None, version: str = "1", batch: bool = False):
         if not callable(plan):
             raise TypeError(f"plan must be callable, not {type(plan).__name__}")
         self.plan = plan
         self.binary = bool(binary)
         self.depth = bool(depth)
+        self.batch = bool(batch)
         self.name = name or getattr(plan, "__name__", type(plan).__name__)
         self.version = str(version)
         self._lock = threading.Lock()
@@ -477,6 +478,8 @@ class PlannerServer:
             hello["binary"] = True
         if self.depth:
             hello["depth"] = True
+        if self.batch:
+            hello["batch"] = True
         return hello
 
     def handshake_text(self) -> str:
@@ -487,15 +490,43 @@ class PlannerServer:
         if not isinstance(request, dict):
             return {"id": None, "error": f"bad request: not a JSON object but {_json_type(request)}"}
         rid = request.get("id")
+        if "batch" in request:
+            return {"id": rid, **self._answer_batch(request["batch"])}
         try:
             decoded = decode_policy_request(request)
             with self._lock:
-                answer = self.plan(decoded)
+                answer = self.plan([decoded])[0] if self.batch else self.plan(decoded)
             if not isinstance(answer, dict):
                 raise TypeError(f"plan returned {type(answer).__name__}, not a dict")
         except Exception as e:  # noqa: BLE001 - any failure is this request's error
             return {"id": rid, "error": _describe(e)}
         return {**answer, "id": rid}
+
+    def _answer_batch(self, requests: Any) -> dict:
+        """``{"batch": [answer, ...]}`` for a batch of requests: ``plan`` gets the list and
+        returns one answer per request (an exception *returned* in place of one fails only
+        that request; one raised fails them all)."""
+        if not self.batch:
+            return {"error": "bad request: a batch, but batch was not announced"}
+        if not isinstance(requests, list):
+            return {"error": f"bad request: `batch` must be a list, not {_json_type(requests)}"}
+        try:
+            decoded = [decode_policy_request(r) for r in requests]
+            with self._lock:
+                answers = list(self.plan(decoded))
+            if len(answers) != len(decoded):
+                raise ValueError(f"plan returned {len(answers)} answers for {len(decoded)} requests")
+        except Exception as e:  # noqa: BLE001 - the whole batch fails
+            return {"error": _describe(e)}
+        out = []
+        for a in answers:
+            if isinstance(a, BaseException):
+                out.append({"error": _describe(a)})
+            elif isinstance(a, dict):
+                out.append(a)
+            else:
+                out.append({"error": f"plan returned {type(a).__name__}, not a dict"})
+        return {"batch": out}
 
     def encode_answer(self, answer: dict) -> str:
         try:
@@ -517,15 +548,19 @@ def serve_policy(
     *,
     binary: bool = True,
     depth: bool = False,
+    batch: bool = False,
     name: Optional[str] = None,
     version: str = "1",
 ) -> None:
     """Serves a grasp planner to graspbed until stdin closes (stdio) or Ctrl-C (HTTP):
     ``--policy "external:python3 planner.py"`` or, with ``http=PORT``,
     ``--policy http://127.0.0.1:PORT/plan``. ``depth=True`` asks for each camera's depth
-    image. See :class:`PlannerServer` for what ``plan`` gets and returns."""
-    _run(PlannerServer(plan, binary=binary, depth=depth, name=name, version=version), http,
-         "plan")
+    image; ``batch=True`` has graspbed send the observations of trials running at the same
+    time together, and ``plan`` then takes a list of requests and returns a list of answers.
+    See :class:`PlannerServer` for what ``plan`` gets and returns."""
+    server = PlannerServer(plan, binary=binary, depth=depth, name=name, version=version,
+                           batch=batch)
+    _run(server, http, "plan")
 
 
 def serve(

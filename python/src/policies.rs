@@ -34,6 +34,7 @@ impl CallablePolicy {
                 version: "python".into(),
                 binary: false,
                 depth: false,
+                batch: false,
             },
             timeout,
         }

@@ -23,6 +23,8 @@ pub struct PlannerInfo {
     pub binary: bool,
     /// Each camera's depth image is sent (`depth` or `depth_b64`).
     pub depth: bool,
+    /// A request may carry the observations of several trials (`batch`).
+    pub batch: bool,
 }
 
 #[derive(Deserialize)]
@@ -35,9 +37,11 @@ struct Handshake {
     binary: bool,
     #[serde(default)]
     depth: bool,
+    #[serde(default)]
+    batch: bool,
 }
 
-/// Parses a handshake `{"name", "version", "protocol": 1, "binary"?, "depth"?}`.
+/// Parses a handshake `{"name", "version", "protocol": 1, "binary"?, "depth"?, "batch"?}`.
 pub fn parse_handshake(text: &str) -> Result<PlannerInfo, String> {
     let hello: Handshake = serde_json::from_str(text)
         .map_err(|e| format!("bad handshake `{}`: {e}", crate::rpc::truncate(text)))?;
@@ -52,6 +56,7 @@ pub fn parse_handshake(text: &str) -> Result<PlannerInfo, String> {
         version: hello.version,
         binary: hello.binary,
         depth: hello.depth,
+        batch: hello.batch,
     })
 }
 
@@ -444,6 +449,22 @@ impl Answer {
             ));
         }
         Ok(out)
+    }
+}
+
+/// The answers of a batch answer `{"id", "batch": [answer, ...]}` to `count` requests; an
+/// answer that is not such a list of `count` fails them all.
+pub fn batch_answers(answer: &Value, count: usize) -> Result<Vec<Value>, PolicyError> {
+    match answer.get("batch").and_then(Value::as_array) {
+        Some(entries) if entries.len() == count => Ok(entries.clone()),
+        Some(entries) => Err(planner(format!(
+            "a batch of {count} requests answered with {} entries",
+            entries.len()
+        ))),
+        None => Err(match answer.get("error").and_then(Value::as_str) {
+            Some(e) => planner(format!("the planner reported: {e}")),
+            None => planner("a batch request answered without `batch`".into()),
+        }),
     }
 }
 
