@@ -182,10 +182,11 @@ pub enum PolicySpecError {
 /// when read; their planners start when they run).
 pub fn check_policy_spec(spec: &str) -> Result<(), UnknownPolicy> {
     let s = spec.trim();
+    let url = s.strip_prefix("http://").or_else(|| s.strip_prefix("https://"));
     let remote = s
         .strip_prefix("external:")
         .is_some_and(|rest| !crate::rpc::parse_argv(rest).is_empty())
-        || ((s.starts_with("http://") || s.starts_with("https://")) && s.len() > "https://".len());
+        || url.is_some_and(|rest| !rest.is_empty());
     if POLICY_NAMES.contains(&s) || remote {
         Ok(())
     } else {
@@ -283,4 +284,26 @@ fn check(observation: &Observation) -> Result<(), PolicyError> {
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn policy_specs_are_checked_without_starting_anything() {
+        for ok in [
+            "antipodal",
+            " affordance ",
+            "external:python3 planner.py --ckpt \"my net.pt\"",
+            "http://x",
+            "https://gpu:8443/plan",
+        ] {
+            assert_eq!(check_policy_spec(ok), Ok(()), "{ok}");
+        }
+        for bad in ["antipodall", "external:", "external:   ", "http://", "ftp://x", ""] {
+            let e = check_policy_spec(bad).unwrap_err().to_string();
+            assert!(e.contains("unknown policy") && e.contains("http://HOST"), "{e}");
+        }
+    }
 }
