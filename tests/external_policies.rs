@@ -16,6 +16,7 @@ use graspbed::testbed::episode::{ScenarioAssets, TrialRecord};
 use graspbed::testbed::runner::{Cell, Pool, RunPlan, run_cells};
 use graspbed::testbed::scenario::Scenario;
 use rand::SeedableRng;
+use rapier3d::math::Vector;
 
 use common::repo;
 
@@ -74,7 +75,7 @@ fn the_reference_planner_plans_a_box_and_misbehaviour_is_a_planner_error() {
     assert!(!grasps.is_empty());
     let best = &grasps[0];
     // Top down, closing across the box, inside the opening.
-    let approach = best.grasp.tcp.rotation * rapier3d::math::Vector::Z;
+    let approach = best.grasp.tcp.rotation * Vector::Z;
     assert!(approach.z < -0.99, "{approach:?}");
     assert!(best.grasp.width.unwrap() <= 0.081);
     assert!(
@@ -164,7 +165,12 @@ fn one_grasp_written_in_each_convention_gives_the_same_trial() {
                 &b.executed.as_ref().unwrap().planned.grasp,
             );
             let moved = (ga.tcp.translation - gb.tcp.translation).length();
-            let turned = ga.tcp.rotation.angle_between(gb.tcp.rotation);
+            // The largest move of the TCP's axes (acos near 1 is too ill-conditioned in f32
+            // to compare nearly equal rotations by their angle).
+            let turned = [Vector::X, Vector::Y, Vector::Z]
+                .map(|v| (ga.tcp.rotation * v - gb.tcp.rotation * v).length())
+                .into_iter()
+                .fold(0.0f32, f32::max);
             assert!(
                 moved < 1e-4 && turned < 1e-3,
                 "{flags}: {moved} m, {turned} rad"

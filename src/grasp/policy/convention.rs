@@ -124,10 +124,12 @@ mod tests {
                 (p.translation - a.translation).length() < 1e-6,
                 "{p:?} vs {a:?}"
             );
-            assert!(
-                p.rotation.angle_between(a.rotation) < 1e-5,
-                "{p:?} vs {a:?}"
-            );
+            // Axis by axis: acos near 1 is too ill-conditioned in f32 to compare nearly
+            // equal rotations by their angle.
+            for axis in [Vector::X, Vector::Y, Vector::Z] {
+                let d = (p.rotation * axis - a.rotation * axis).length();
+                assert!(d < 1e-5, "{p:?} vs {a:?}");
+            }
         }
         assert!((a.rotation * Vector::Z - Vector::new(0.0, 0.0, -1.0)).length() < 1e-6);
         assert_eq!(Convention::by_name("graspnet"), Ok(Convention::GraspNet));

@@ -182,7 +182,9 @@ pub enum PolicySpecError {
 /// when read; their planners start when they run).
 pub fn check_policy_spec(spec: &str) -> Result<(), UnknownPolicy> {
     let s = spec.trim();
-    let url = s.strip_prefix("http://").or_else(|| s.strip_prefix("https://"));
+    let url = s
+        .strip_prefix("http://")
+        .or_else(|| s.strip_prefix("https://"));
     let remote = s
         .strip_prefix("external:")
         .is_some_and(|rest| !crate::rpc::parse_argv(rest).is_empty())
@@ -301,9 +303,19 @@ mod tests {
         ] {
             assert_eq!(check_policy_spec(ok), Ok(()), "{ok}");
         }
-        for bad in ["antipodall", "external:", "external:   ", "http://", "ftp://x", ""] {
+        for bad in [
+            "antipodall",
+            "external:",
+            "external:   ",
+            "http://",
+            "ftp://x",
+            "",
+        ] {
             let e = check_policy_spec(bad).unwrap_err().to_string();
-            assert!(e.contains("unknown policy") && e.contains("http://HOST"), "{e}");
+            assert!(
+                e.contains("unknown policy") && e.contains("http://HOST"),
+                "{e}"
+            );
         }
     }
 }
