@@ -6,6 +6,7 @@
 mod annotate;
 mod assets;
 mod bench;
+mod clutter;
 mod data;
 mod gripper;
 mod loop_verbs;
@@ -70,6 +71,12 @@ pub enum Command {
     Compare(loop_verbs::CompareArgs),
     /// Join the shards of a sharded `compare` into its tables, CSV, JSON, Markdown and charts.
     CompareMerge(loop_verbs::CompareMergeArgs),
+    /// Clutter removal (VGN/GIGA protocol, optionally with an instruction): rounds of a pile
+    /// or packed scene cleared grasp by grasp; grasp success, declutter (and task success)
+    /// rates with Wilson 95% intervals, grasps.csv, rounds.csv, summary.md and summary.json.
+    Clutter(clutter::ClutterArgs),
+    /// Join the shards of a sharded `clutter` run into the files an unsharded run writes.
+    ClutterMerge(clutter::ClutterMergeArgs),
     /// The benchmark's metrics (mAP, AUC, aIoU, MSE) of predictions in a JSON file
     /// {"gt": [[...]], "pred": [[...]], "labels": [...]}, one row per sample.
     Metrics(data::MetricsArgs),
@@ -156,6 +163,8 @@ pub fn run(cli: Cli, out: &mut String) -> anyhow::Result<()> {
         Command::Run(a) => loop_verbs::run_scenarios(a, out),
         Command::Compare(a) => loop_verbs::compare(a, out),
         Command::CompareMerge(a) => loop_verbs::compare_merge(a, out),
+        Command::Clutter(a) => clutter::clutter(a, out),
+        Command::ClutterMerge(a) => clutter::clutter_merge(a, out),
         Command::Metrics(a) => data::metrics(a, out),
         Command::Objects { command } => data::objects(command, out),
         Command::Gripper { command } => gripper::gripper(command, out),

@@ -18,5 +18,6 @@ pub use quality::{ContactPoint, GraspQuality, QualityOptions, grasp_quality};
 pub use score::{TaskFailure, TaskScore, score_outcome};
 pub use table::trial_on_table;
 pub use trial::{
-    Disturbances, FailureCause, Grasp, Phase, TrialConfig, TrialOutcome, execute_grasp, run_trial,
+    Disturbances, FailureCause, Grasp, GraspTarget, Phase, TrialConfig, TrialOutcome,
+    execute_grasp, execute_grasp_in, run_trial,
 };

@@ -301,10 +301,67 @@ pub fn execute_grasp(
     config: &TrialConfig,
     seed: u64,
 ) -> TrialOutcome {
+    execute_grasp_in(
+        world,
+        gripper,
+        GraspTarget::Object(target),
+        grasp,
+        config,
+        seed,
+    )
+    .outcome
+}
+
+/// A trial with the world it ran in, as [`execute_grasp_in`] hands it back.
+pub struct TrialRun {
+    /// What happened.
+    pub outcome: TrialOutcome,
+    /// The world at the end of the trial, the gripper still in it.
+    pub world: World,
+    /// The object the outcome is about (with [`GraspTarget::Touched`], the one the fingers
+    /// closed on; the one nearest the grasp if they touched none).
+    pub target: usize,
+}
+
+/// Which object a trial judges (slip, hold, contacts, lift).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GraspTarget {
+    /// This object, known before the grasp (a single-object trial).
+    Object(usize),
+    /// The object the fingers touch most once closed (ties: the lowest index): a grasp
+    /// planned on a whole scene, as in clutter removal, names no object.
+    Touched,
+}
+
+/// Executes `grasp` as [`execute_grasp`] does and hands back the world at the end of the
+/// trial (the gripper still in it) and the object judged, so a caller can see where every
+/// object ended up — which were lifted — and go on with the scene (clutter removal). The outcome's object is the
+/// one `target` says; with [`GraspTarget::Touched`] on a world without objects the trial
+/// ends as [`FailureCause::NoContact`] before the gripper appears.
+pub fn execute_grasp_in(
+    world: World,
+    gripper: &Arc<GripperAsset>,
+    target: GraspTarget,
+    grasp: &Grasp,
+    config: &TrialConfig,
+    seed: u64,
+) -> TrialRun {
     let settle_steps = world.steps();
+    let start_zs = world
+        .objects
+        .iter()
+        .map(|o| world.physics.bodies[o.body].position().translation.z)
+        .collect();
+    let (index, touched) = match target {
+        GraspTarget::Object(i) => (i, false),
+        // Until the fingers close, judge the object nearest the grasp.
+        GraspTarget::Touched => (nearest_object(&world, grasp.tcp.translation), true),
+    };
     Trial {
         world,
-        target,
+        target: index,
+        touched,
+        start_zs,
         config,
         start_z: 0.0,
         grip_offset: None,
@@ -314,9 +371,25 @@ pub fn execute_grasp(
     .run(gripper, grasp, seed)
 }
 
+/// The object whose centre of mass is nearest `p` (0 when there is none).
+fn nearest_object(world: &World, p: Vector) -> usize {
+    let mut best = (f32::INFINITY, 0);
+    for (i, o) in world.objects.iter().enumerate() {
+        let d = world.physics.bodies[o.body].center_of_mass().distance(p);
+        if d < best.0 {
+            best = (d, i);
+        }
+    }
+    best.1
+}
+
 struct Trial<'a> {
     world: World,
     target: usize,
+    /// Whether the target is chosen once the fingers close ([`GraspTarget::Touched`]).
+    touched: bool,
+    /// Every object's height before the trial.
+    start_zs: Vec<f32>,
     config: &'a TrialConfig,
     start_z: f32,
     /// The object's pose in the TCP frame once the fingers closed.
@@ -328,8 +401,11 @@ struct Trial<'a> {
 }
 
 impl Trial<'_> {
-    fn run(mut self, gripper: &Arc<GripperAsset>, grasp: &Grasp, seed: u64) -> TrialOutcome {
+    fn run(mut self, gripper: &Arc<GripperAsset>, grasp: &Grasp, seed: u64) -> TrialRun {
         let c = self.config;
+        if self.world.objects.is_empty() {
+            return self.finish(Phase::PreGrasp, Some(FailureCause::NoContact), Vec::new());
+        }
         self.start_z = self.world.object_pose(self.target).translation.z;
         let opening = grasp.width.map_or(1.0, |w| gripper.fraction_for_width(w));
         let approach = grasp.tcp.rotation * Vector::Z;
@@ -382,6 +458,10 @@ impl Trial<'_> {
                 break;
             }
         }
+        if self.touched {
+            self.target = self.most_touched();
+            self.start_z = self.start_zs[self.target];
+        }
         self.close_contacts = self.world.finger_contacts(self.target);
         if self.close_contacts.is_empty() {
             return self.finish(Phase::Close, Some(FailureCause::NoContact), Vec::new());
@@ -418,6 +498,18 @@ impl Trial<'_> {
             Phase::Hold
         };
         self.finish(phase, None, contacts)
+    }
+
+    /// The object with the most finger contacts (ties and none: the lowest index).
+    fn most_touched(&self) -> usize {
+        let mut best = (0, self.target);
+        for i in 0..self.world.objects.len() {
+            let n = self.world.finger_contacts(i).len();
+            if n > best.0 {
+                best = (n, i);
+            }
+        }
+        best.1
     }
 
     fn gripper(&self) -> &crate::sim::GripperInstance {
@@ -576,19 +668,23 @@ impl Trial<'_> {
         phase: Phase,
         cause: Option<FailureCause>,
         contacts: Vec<FingerContact>,
-    ) -> TrialOutcome {
+    ) -> TrialRun {
         let (slip_m, slip_rotation_rad) = if self.world.gripper.is_some() {
             self.slip()
         } else {
             (0.0, 0.0)
         };
-        let lift_m = self.world.object_pose(self.target).translation.z - self.start_z;
+        let lift_m = if self.target < self.world.objects.len() {
+            self.world.object_pose(self.target).translation.z - self.start_z
+        } else {
+            0.0
+        };
         let contacts = if contacts.is_empty() && cause.is_none() {
             self.world.finger_contacts(self.target)
         } else {
             contacts
         };
-        TrialOutcome {
+        let outcome = TrialOutcome {
             success: cause.is_none(),
             cause,
             phase,
@@ -609,6 +705,11 @@ impl Trial<'_> {
                 .unwrap_or_default(),
             steps: self.world.steps() - self.settle_steps,
             sim_time_s: (self.world.steps() - self.settle_steps) as f32 * self.config.sim.dt,
+        };
+        TrialRun {
+            outcome,
+            world: self.world,
+            target: self.target,
         }
     }
 }
@@ -675,6 +776,8 @@ mod tests {
         let mut trial = Trial {
             world,
             target: 0,
+            touched: false,
+            start_zs: vec![0.0],
             config: &config,
             start_z: 0.0,
             grip_offset: None,
@@ -685,7 +788,9 @@ mod tests {
         let body = trial.world.objects[0].body;
         trial.world.physics.bodies[body].set_linvel(Vector::new(f32::NAN, 0.0, 0.0), true);
         assert_eq!(trial.step(), Err(FailureCause::Unstable));
-        let outcome = trial.finish(Phase::Lift, Some(FailureCause::Unstable), Vec::new());
+        let outcome = trial
+            .finish(Phase::Lift, Some(FailureCause::Unstable), Vec::new())
+            .outcome;
         assert!(
             outcome.lift_m.is_finite(),
             "a blown-up state is reported with finite numbers"

@@ -7,6 +7,7 @@
 //! Use this layer to run graspbed from code; [`crate::report`] writes what it returns.
 
 pub mod bench;
+pub mod clutter;
 pub mod compare;
 pub mod episode;
 pub mod report;

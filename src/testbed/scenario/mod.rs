@@ -184,6 +184,10 @@ pub struct Expect {
     pub cause: Option<String>,
     /// At most this many trials may end in a model error.
     pub max_model_errors: Option<usize>,
+    /// Clutter runs: lowest acceptable fraction of grasps that lifted an object.
+    pub min_grasp_success_rate: Option<f64>,
+    /// Clutter runs: lowest acceptable fraction of the placed objects removed.
+    pub min_declutter_rate: Option<f64>,
 }
 
 #[derive(Deserialize)]
