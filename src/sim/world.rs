@@ -297,13 +297,21 @@ impl World {
     /// Steps until every object is at rest (linear speed below 1 mm/s and angular below
     /// 0.01 rad/s for 10 consecutive steps) or `max_time` has passed; true if at rest.
     pub fn settle(&mut self, max_time: f32) -> bool {
+        self.settle_where(max_time, |_, _| true)
+    }
+
+    /// [`World::settle`], judging only the objects `watched` accepts (by index and pose): a
+    /// clutter scene ignores objects that rolled out of its workspace, which leave it anyway.
+    pub fn settle_where(&mut self, max_time: f32, watched: impl Fn(usize, &Pose) -> bool) -> bool {
         let mut quiet = 0;
         let max_steps = (max_time / self.params.dt).ceil() as u64;
         for _ in 0..max_steps {
             self.step();
-            let at_rest = self.objects.iter().all(|o| {
+            let at_rest = self.objects.iter().enumerate().all(|(i, o)| {
                 let b = &self.physics.bodies[o.body];
-                b.is_sleeping() || (b.linvel().length() < 1e-3 && b.angvel().length() < 1e-2)
+                !watched(i, b.position())
+                    || b.is_sleeping()
+                    || (b.linvel().length() < 1e-3 && b.angvel().length() < 1e-2)
             });
             quiet = if at_rest { quiet + 1 } else { 0 };
             if quiet >= 10 {

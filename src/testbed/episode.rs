@@ -55,6 +55,12 @@ impl ScenarioAssets {
         let asset_error = |field: &str, e: &dyn std::fmt::Display| {
             ScenarioError::invalid(&scenario.file, crate::error::field(field), e.to_string())
         };
+        if scenario.clutter.is_some() {
+            return Err(asset_error(
+                "clutter",
+                &"a clutter scenario has rounds, not trials: run it with `graspbed run`",
+            ));
+        }
         let gripper = Arc::new(
             GripperAsset::load(&scenario.gripper).map_err(|e| asset_error("gripper", &e))?,
         );

@@ -34,6 +34,9 @@ pub struct ScenarioReport {
     pub cells: Vec<CellResult>,
     /// Pictures written, relative to the report folder.
     pub pictures: Vec<String>,
+    /// A clutter scenario's rates (it has no cells).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub clutter: Option<super::clutter::ClutterSummary>,
 }
 
 impl ScenarioReport {
@@ -75,6 +78,14 @@ impl RunReport {
                     text_row(&c.key.policy, &c.key.model, &c.summary)
                 );
             }
+            if let Some(c) = &s.clutter {
+                let _ = writeln!(
+                    out,
+                    "{:<24} clutter: {}",
+                    truncate(&s.name, 24),
+                    c.one_line()
+                );
+            }
             if s.judged {
                 let verdict = if s.passed() {
                     "PASS".to_string()
@@ -100,6 +111,9 @@ impl RunReport {
             out.push_str(MARKDOWN_HEADER);
             for c in &s.cells {
                 out.push_str(&markdown_row(&c.key.policy, &c.key.model, &c.summary));
+            }
+            if let Some(c) = &s.clutter {
+                let _ = writeln!(out, "\nClutter removal:\n\n{}", c.markdown_table());
             }
             if s.judged {
                 if s.passed() {

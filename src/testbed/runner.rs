@@ -502,6 +502,9 @@ pub fn run_scenarios_in(
     models: &mut ModelPool,
     progress: &dyn Progress,
 ) -> Result<ScenarioRun, RunError> {
+    // Clutter scenarios have rounds, not cells: their reports come after the others'.
+    let (clutter, scenarios): (Vec<_>, Vec<_>) =
+        scenarios.into_iter().partition(|s| s.clutter.is_some());
     let scenarios = scenarios
         .into_iter()
         .map(|mut s| {
@@ -551,6 +554,9 @@ pub fn run_scenarios_in(
         reports.push(scenario_report(assets, results, judged, unmet));
         all_cells.push(cells);
     }
+    for s in clutter {
+        reports.push(super::clutter::run_scenario(s, options, progress)?);
+    }
     Ok(ScenarioRun {
         assets: scenarios,
         cells: all_cells,
@@ -581,6 +587,7 @@ pub fn scenario_report(
         unmet,
         cells,
         pictures: Vec::new(),
+        clutter: None,
     }
 }
 

@@ -389,3 +389,88 @@ pub fn run_clutter(clutter: &Clutter, progress: &dyn Progress) -> Result<Clutter
         rounds: rounds.ok_or(Cancelled)?,
     })
 }
+
+/// The options of a scenario's `[clutter]` table, with `graspbed run`'s overrides (rounds
+/// from `trials`, the seed, the policy and the model); `None` when it has no such table.
+pub fn options_of_scenario(
+    s: &super::scenario::Scenario,
+    run: &super::runner::RunOptions,
+) -> Option<ClutterOptions> {
+    let c = s.clutter.as_ref()?;
+    // Without [[camera]] a scenario has one default camera; clutter then uses its own two.
+    let cameras = if s.cameras == vec![CameraSpec::default()] {
+        default_cameras()
+    } else {
+        s.cameras.clone()
+    };
+    Some(ClutterOptions {
+        objects_per_round: c.objects_per_round,
+        rounds: run.trials.unwrap_or(c.rounds),
+        policy: run.policy.clone().unwrap_or_else(|| s.policy.value.clone()),
+        model: run
+            .model
+            .clone()
+            .or_else(|| c.model.as_ref().map(|m| m.value.clone())),
+        instruction: c.instruction.clone(),
+        segmentation: c.segmentation,
+        seed: run.seed.unwrap_or(s.seed),
+        shard: None,
+        gripper: s.gripper.clone(),
+        cameras,
+        noise: s.noise,
+        points: s.points,
+        ..ClutterOptions::new(c.objects.clone(), c.scene)
+    })
+}
+
+/// Runs a clutter scenario for `graspbed run` and judges its `[expect]` bounds (unless the
+/// run changed its policy or model); its report has no cells, only the clutter rates.
+pub fn run_scenario(
+    s: super::scenario::Scenario,
+    run: &super::runner::RunOptions,
+    progress: &dyn Progress,
+) -> Result<super::report::ScenarioReport, super::runner::RunError> {
+    let fail = |e: ClutterError| {
+        super::scenario::ScenarioError::invalid(
+            &s.file,
+            crate::error::field("clutter"),
+            e.to_string(),
+        )
+    };
+    let Some(options) = options_of_scenario(&s, run) else {
+        return Err(fail(ClutterError::Input(
+            "the scenario has no [clutter] table".into(),
+        ))
+        .into());
+    };
+    let spec_model = s
+        .clutter
+        .as_ref()
+        .and_then(|c| c.model.as_ref().map(|m| m.value.clone()));
+    let judged = options.policy == s.policy.value && options.model == spec_model;
+    let clutter = Clutter::load(options).map_err(fail)?;
+    let part = run_clutter(&clutter, progress)?;
+    let summary = part.summary();
+    let unmet = if judged {
+        summary.unmet(&s.expect)
+    } else {
+        Vec::new()
+    };
+    Ok(super::report::ScenarioReport {
+        name: s.name.clone(),
+        file: s.file.display().to_string(),
+        description: s.description.clone(),
+        instruction: clutter.options.instruction.clone().unwrap_or_default(),
+        affordance: clutter
+            .task
+            .as_ref()
+            .map_or(String::new(), |t| t.affordance.name().to_string()),
+        gripper: s.gripper.display().to_string(),
+        expect: s.expect.clone(),
+        judged,
+        unmet,
+        cells: Vec::new(),
+        pictures: Vec::new(),
+        clutter: Some(summary),
+    })
+}

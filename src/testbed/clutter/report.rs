@@ -198,6 +198,18 @@ impl ClutterSummary {
         out
     }
 
+    /// The rates on one line, for the table of `graspbed run`.
+    pub fn one_line(&self) -> String {
+        let mut out = format!(
+            "{} rounds: grasp success {}, declutter {}",
+            self.rounds, self.grasp_success, self.declutter
+        );
+        if let Some(t) = &self.task_success {
+            let _ = write!(out, ", task success {t}");
+        }
+        out
+    }
+
     /// The summary as a Markdown table (the body of summary.md).
     pub fn markdown_table(&self) -> String {
         let mut out = String::from("| rate | value | 95% Wilson | k / n |\n|---|---|---|---|\n");
@@ -229,22 +241,22 @@ pub fn grasps_csv(rounds: &[RoundRecord]) -> String {
         "round_id,scene_id,qx,qy,qz,qw,x,y,z,width,score,label,scene_ms,render_ms,model_ms,plan_ms,physics_ms\n",
     );
     for g in rounds.iter().flat_map(|r| &r.grasps) {
-        let q = g.grasp.tcp.rotation;
-        let p = g.grasp.tcp.translation;
+        let [qx, qy, qz, qw] = g.quat_xyzw;
+        let [x, y, z] = g.position;
         let t = &g.timings;
         let _ = writeln!(
             out,
             "{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{:.3},{:.3},{:.3},{:.3}",
             g.round_id,
             g.scene_id,
-            q.x,
-            q.y,
-            q.z,
-            q.w,
-            p.x,
-            p.y,
-            p.z,
-            g.grasp.width.map_or(String::new(), |w| w.to_string()),
+            qx,
+            qy,
+            qz,
+            qw,
+            x,
+            y,
+            z,
+            g.width.map_or(String::new(), |w| w.to_string()),
             g.score,
             u8::from(g.success),
             t.scene_ms,

@@ -14,7 +14,7 @@ use super::{Clutter, Segmentation};
 use crate::affordance::model::{GroundTruth, ModelInput};
 use crate::grasp::score::score_outcome;
 use crate::grasp::trial::{GraspTarget, execute_grasp_in};
-use crate::grasp::{CameraView, Grasp, Observation};
+use crate::grasp::{CameraView, Observation};
 use crate::seed::derive_seed;
 use crate::sensor::render::RenderScene;
 use crate::sensor::sampling::{SamplingMethod, sample_indices};
@@ -81,8 +81,13 @@ pub struct GraspRecord {
     pub round_id: usize,
     /// The scene it was planned on: `<round>-<grasp number>`.
     pub scene_id: String,
-    /// The grasp executed (the planner's best).
-    pub grasp: Grasp,
+    /// The executed grasp's TCP position (the planner's best), m, world frame.
+    pub position: [f32; 3],
+    /// Its orientation as a quaternion x, y, z, w (kept as numbers, not re-normalised, so a
+    /// shard file gives back exactly what was run).
+    pub quat_xyzw: [f32; 4],
+    /// Its opening, m (`None`: fully open).
+    pub width: Option<f32>,
     /// The planner's score of it.
     pub score: f32,
     /// At least one object was lifted.
@@ -314,7 +319,12 @@ fn round(c: &Clutter, id: usize, seed: u64) -> RoundRecord {
         record.grasps.push(GraspRecord {
             round_id: id,
             scene_id: format!("{id}-{k}"),
-            grasp: best.grasp,
+            position: best.grasp.tcp.translation.to_array(),
+            quat_xyzw: {
+                let q = best.grasp.tcp.rotation;
+                [q.x, q.y, q.z, q.w]
+            },
+            width: best.grasp.width,
             score: best.rank_score,
             success,
             target: target.map(|t| c.objects[present[t].set_index].name.clone()),

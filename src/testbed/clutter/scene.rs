@@ -247,7 +247,8 @@ fn settle(
     max_time: f32,
 ) -> Result<Vec<Placed>, Reject> {
     let mut world = world_of(c, objects, walls);
-    if !world.settle(max_time) || !world.is_finite() {
+    let watched = |i: usize, pose: &Pose| inside(&c.objects[objects[i].set_index], pose);
+    if !world.settle_where(max_time, watched) || !world.is_finite() {
         return Err(Reject::Unsettled);
     }
     Ok(poses_in(&world, objects))

@@ -201,6 +201,7 @@ struct ScenarioFile {
     #[serde(default = "default_trials")]
     trials: usize,
     gripper: Spanned<String>,
+    #[serde(default)]
     instruction: String,
     affordance: Option<Spanned<String>>,
     #[serde(default = "default_model")]
@@ -211,8 +212,9 @@ struct ScenarioFile {
     task_threshold: f32,
     #[serde(default = "no_ladder")]
     friction_ladder: Spanned<Vec<f32>>,
-    #[serde(rename = "object")]
+    #[serde(rename = "object", default = "no_objects")]
     objects: Spanned<Vec<ObjectEntry>>,
+    clutter: Option<ClutterEntry>,
     #[serde(rename = "camera", default)]
     cameras: Vec<CameraSpec>,
     #[serde(default)]
@@ -222,6 +224,49 @@ struct ScenarioFile {
     trial: Spanned<TrialConfig>,
     #[serde(default)]
     expect: Expect,
+}
+
+fn no_objects() -> Spanned<Vec<ObjectEntry>> {
+    Spanned::new(0..0, Vec::new())
+}
+
+/// `[clutter]`: the scenario is a clutter-removal run (docs/clutter.md).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ClutterEntry {
+    objects: Spanned<String>,
+    scene: crate::testbed::clutter::SceneKind,
+    #[serde(default = "five")]
+    objects_per_round: Spanned<usize>,
+    #[serde(default = "five")]
+    rounds: Spanned<usize>,
+    #[serde(default)]
+    segmentation: crate::testbed::clutter::Segmentation,
+    instruction: Option<String>,
+    model: Option<Spanned<String>>,
+}
+
+fn five() -> Spanned<usize> {
+    Spanned::new(0..0, 5)
+}
+
+/// A scenario's `[clutter]` table, validated: what `graspbed run` runs instead of trials.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ClutterSpec {
+    /// The object set folder (resolved).
+    pub objects: PathBuf,
+    /// Pile or packed.
+    pub scene: crate::testbed::clutter::SceneKind,
+    /// Objects per round.
+    pub objects_per_round: usize,
+    /// Rounds.
+    pub rounds: usize,
+    /// Segmentation given to the planner and the model.
+    pub segmentation: crate::testbed::clutter::Segmentation,
+    /// The instruction of the language variant.
+    pub instruction: Option<String>,
+    /// The model SPEC scoring the points, when one does.
+    pub model: Option<Located>,
 }
 
 fn default_trials() -> usize {
@@ -329,6 +374,8 @@ pub struct Scenario {
     pub trial: TrialConfig,
     /// What the run must show.
     pub expect: Expect,
+    /// A clutter-removal run instead of trials (`[clutter]`).
+    pub clutter: Option<ClutterSpec>,
 }
 
 impl Scenario {
@@ -347,7 +394,8 @@ impl Scenario {
         })?;
         let v = Validator { path, text };
         let gripper = v.resolve(&file.gripper, "gripper", "gripper.toml")?;
-        if file.objects.get_ref().is_empty() {
+        let clutter = file.clutter.as_ref().map(|c| v.clutter(c)).transpose()?;
+        if file.objects.get_ref().is_empty() && clutter.is_none() {
             return Err(v.invalid(
                 file.objects.span(),
                 "object",
@@ -507,6 +555,7 @@ impl Scenario {
             friction_ladder: file.friction_ladder.into_inner(),
             trial,
             expect: file.expect,
+            clutter,
         })
     }
 
@@ -578,6 +627,27 @@ impl Validator<'_> {
         }
     }
 
+    /// The `[clutter]` table, its counts checked and its object set found.
+    fn clutter(&self, c: &ClutterEntry) -> Result<ClutterSpec, ScenarioError> {
+        for (field, n) in [
+            ("clutter.objects_per_round", &c.objects_per_round),
+            ("clutter.rounds", &c.rounds),
+        ] {
+            if *n.get_ref() == 0 {
+                return Err(self.invalid(n.span(), field, "must be at least 1"));
+            }
+        }
+        Ok(ClutterSpec {
+            objects: self.resolve(&c.objects, "clutter.objects", "")?,
+            scene: c.scene,
+            objects_per_round: *c.objects_per_round.get_ref(),
+            rounds: *c.rounds.get_ref(),
+            segmentation: c.segmentation,
+            instruction: c.instruction.clone(),
+            model: c.model.as_ref().map(|m| self.located(m)),
+        })
+    }
+
     /// A relative asset path is looked up from the scenario's folder, then from its parent
     /// (a project with robots/, objects/ and scenarios/ side by side), then among the assets
     /// graspbed ships.
@@ -594,6 +664,8 @@ impl Validator<'_> {
         near.push(Path::new(""));
         let want = if marker == "gripper.toml" {
             Want::FolderWith(marker)
+        } else if marker.is_empty() {
+            Want::Any
         } else {
             Want::FolderWithOrFile(marker)
         };
@@ -601,7 +673,10 @@ impl Validator<'_> {
             self.invalid(
                 value.span(),
                 field,
-                format!("no {marker} at `{}`: {e}", value.get_ref()),
+                match marker {
+                    "" => format!("no folder `{}`: {e}", value.get_ref()),
+                    _ => format!("no {marker} at `{}`: {e}", value.get_ref()),
+                },
             )
         })
     }
