@@ -44,6 +44,34 @@ pub enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Clutter-removal rounds (scene drawn and settled, then observe, plan, grasp, remove
+    /// until done) on 1 thread, each timed, then on N threads.
+    Clutter {
+        /// The object set.
+        #[arg(long, default_value = "objects/clutter")]
+        objects: PathBuf,
+        /// pile or packed.
+        #[arg(long, default_value = "pile")]
+        scene: String,
+        /// Objects per round.
+        #[arg(long, default_value_t = 5)]
+        objects_per_round: usize,
+        /// Rounds per thread count.
+        #[arg(long, default_value_t = 20)]
+        rounds: usize,
+        /// Policy.
+        #[arg(long, default_value = "antipodal")]
+        policy: String,
+        /// Seed of the rounds.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Threads of the parallel run.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        /// Print as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// One full trial (3.75 s at 240 Hz) of a gripper on a 0.1 kg cylinder, on 1 and N threads.
     Trial {
         /// Gripper folder.
@@ -84,6 +112,30 @@ pub fn bench(c: BenchCommand, out: &mut String) -> anyhow::Result<()> {
         } => {
             let scenario = arg_path(&scenario, Want::File);
             let b = bench::bench_loop(&scenario, trials, threads, views)?;
+            if json {
+                line(out, serde_json::to_string_pretty(&b)?);
+            } else {
+                line(out, b);
+            }
+        }
+        BenchCommand::Clutter {
+            objects,
+            scene,
+            objects_per_round,
+            rounds,
+            policy,
+            seed,
+            threads,
+            json,
+        } => {
+            let options = crate::testbed::clutter::ClutterOptions {
+                objects_per_round,
+                rounds,
+                policy,
+                seed,
+                ..crate::testbed::clutter::ClutterOptions::new(objects, scene.parse()?)
+            };
+            let b = bench::bench_clutter(options, threads)?;
             if json {
                 line(out, serde_json::to_string_pretty(&b)?);
             } else {

@@ -307,3 +307,132 @@ pub fn bench_loop(
         speedup: tpsn / tps1,
     })
 }
+
+/// Figures of `graspbed bench clutter`.
+#[derive(Debug, Serialize)]
+pub struct ClutterBench {
+    /// `pile` or `packed`.
+    pub scene: String,
+    /// The policy.
+    pub policy: String,
+    /// Objects drawn per round.
+    pub objects_per_round: usize,
+    /// Rounds timed per thread count.
+    pub rounds: usize,
+    /// Mean objects on the table per round (some roll out of a pile).
+    pub mean_objects: f64,
+    /// Mean grasps per round.
+    pub mean_grasps: f64,
+    /// Median wall time of one round on one thread, ms.
+    pub median_round_ms_1_thread: f64,
+    /// Mean wall time of one round on one thread, ms.
+    pub mean_round_ms_1_thread: f64,
+    /// Slowest round on one thread, ms.
+    pub max_round_ms_1_thread: f64,
+    /// Mean per grasp on one thread: rebuilding and settling the scene, rendering, the
+    /// model, planning, the physics of the grasp, ms.
+    pub mean_grasp_stages_ms: [f64; 5],
+    /// Threads of the parallel run.
+    pub threads: usize,
+    /// Rounds per second on one thread.
+    pub rounds_per_s_1_thread: f64,
+    /// Rounds per second on `threads` threads.
+    pub rounds_per_s_n_threads: f64,
+}
+
+impl std::fmt::Display for ClutterBench {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let [scene, render, model, plan, physics] = self.mean_grasp_stages_ms;
+        writeln!(
+            f,
+            "clutter {} rounds of {} objects ({:.1} on the table, {:.1} grasps per round), policy {}",
+            self.scene, self.objects_per_round, self.mean_objects, self.mean_grasps, self.policy
+        )?;
+        writeln!(
+            f,
+            "  one round on 1 thread: median {:.0} ms, mean {:.0} ms, max {:.0} ms ({} rounds)",
+            self.median_round_ms_1_thread,
+            self.mean_round_ms_1_thread,
+            self.max_round_ms_1_thread,
+            self.rounds
+        )?;
+        writeln!(
+            f,
+            "  per grasp: scene {scene:.1} ms, render {render:.1} ms, model {model:.1} ms, plan {plan:.1} ms, physics {physics:.1} ms"
+        )?;
+        write!(
+            f,
+            "  {:.2} rounds/s on 1 thread, {:.2} rounds/s on {} threads",
+            self.rounds_per_s_1_thread, self.rounds_per_s_n_threads, self.threads
+        )
+    }
+}
+
+/// Times clutter rounds of `options` (its rounds, seed and scene) on one thread, each round
+/// on its own, then all of them on `threads` threads.
+pub fn bench_clutter(
+    options: super::clutter::ClutterOptions,
+    threads: usize,
+) -> anyhow::Result<ClutterBench> {
+    use super::clutter::{Clutter, run_round};
+    if threads == 0 {
+        anyhow::bail!("--threads must be at least 1");
+    }
+    let c = Clutter::load(options)?;
+    let rounds = c.options.rounds;
+    let pool = |n: usize| rayon::ThreadPoolBuilder::new().num_threads(n).build();
+    // Warm up: the mesh BVHs are built on first use.
+    run_round(&c, rounds);
+    let one = pool(1)?;
+    let timed: Vec<(f64, super::clutter::RoundRecord)> = one.install(|| {
+        (0..rounds)
+            .map(|id| {
+                let start = Instant::now();
+                let r = run_round(&c, id);
+                (start.elapsed().as_secs_f64() * 1e3, r)
+            })
+            .collect()
+    });
+    let mut ms: Vec<f64> = timed.iter().map(|(t, _)| *t).collect();
+    ms.sort_by(f64::total_cmp);
+    let serial: f64 = ms.iter().sum::<f64>() / 1e3;
+    let grasps: Vec<&super::clutter::GraspRecord> =
+        timed.iter().flat_map(|(_, r)| &r.grasps).collect();
+    let mean_stage = |f: fn(&super::clutter::GraspTimings) -> f64| {
+        grasps.iter().map(|g| f(&g.timings)).sum::<f64>() / grasps.len().max(1) as f64
+    };
+    let parallel = pool(threads)?;
+    let start = Instant::now();
+    parallel.install(|| {
+        (0..rounds).into_par_iter().for_each(|id| {
+            std::hint::black_box(run_round(&c, id));
+        })
+    });
+    let par = start.elapsed().as_secs_f64();
+    let n = rounds.max(1) as f64;
+    Ok(ClutterBench {
+        scene: c.options.scene.name().into(),
+        policy: c.options.policy.clone(),
+        objects_per_round: c.options.objects_per_round,
+        rounds,
+        mean_objects: timed
+            .iter()
+            .map(|(_, r)| r.object_count as f64)
+            .sum::<f64>()
+            / n,
+        mean_grasps: grasps.len() as f64 / n,
+        median_round_ms_1_thread: ms[ms.len() / 2],
+        mean_round_ms_1_thread: serial * 1e3 / n,
+        max_round_ms_1_thread: ms.last().copied().unwrap_or(0.0),
+        mean_grasp_stages_ms: [
+            mean_stage(|t| t.scene_ms),
+            mean_stage(|t| t.render_ms),
+            mean_stage(|t| t.model_ms),
+            mean_stage(|t| t.plan_ms),
+            mean_stage(|t| t.physics_ms),
+        ],
+        threads,
+        rounds_per_s_1_thread: n / serial,
+        rounds_per_s_n_threads: n / par,
+    })
+}

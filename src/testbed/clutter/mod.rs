@@ -26,7 +26,7 @@ pub use report::{
     ClutterPart, ClutterRunInfo, ClutterSummary, RateSummary, merge_parts, part_files, read_part,
     write_clutter, write_part,
 };
-pub use round::{GraspRecord, GraspTimings, RoundEnd, RoundRecord, TaskOutcome};
+pub use round::{GraspRecord, GraspTimings, RoundEnd, RoundRecord, TaskOutcome, run_round};
 pub use scene::{WORKSPACE_CENTRE, WORKSPACE_HALF};
 pub use task::{Task, category_in};
 

@@ -157,8 +157,10 @@ impl RoundRecord {
     }
 }
 
-/// Runs round `id`; a panic inside it is recorded as [`RoundEnd::Crashed`].
-pub(super) fn run_round(c: &Clutter, id: usize) -> RoundRecord {
+/// Runs round `id` of `c` on the calling thread (what [`super::run_clutter`] runs per
+/// round, and what `graspbed bench clutter` times); a panic inside it is recorded as
+/// [`RoundEnd::Crashed`].
+pub fn run_round(c: &Clutter, id: usize) -> RoundRecord {
     let seed = c.round_seed(id);
     crate::panic::catch(|| round(c, id, seed)).unwrap_or_else(|message| {
         RoundRecord::failed(
