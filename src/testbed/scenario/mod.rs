@@ -395,6 +395,13 @@ impl Scenario {
         let v = Validator { path, text };
         let gripper = v.resolve(&file.gripper, "gripper", "gripper.toml")?;
         let clutter = file.clutter.as_ref().map(|c| v.clutter(c)).transpose()?;
+        if file.instruction.is_empty() && clutter.is_none() {
+            return Err(v.invalid(
+                0..0,
+                "instruction",
+                "a scenario needs an instruction (or a [clutter] table)",
+            ));
+        }
         if file.objects.get_ref().is_empty() && clutter.is_none() {
             return Err(v.invalid(
                 file.objects.span(),
