@@ -474,3 +474,73 @@ pub fn merge_parts(parts: &[ClutterPart]) -> Result<ClutterPart, ClutterError> {
         rounds,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn part(shard: [usize; 2], ids: &[usize], seed: u64) -> ClutterPart {
+        ClutterPart {
+            graspbed: "test".into(),
+            info: ClutterRunInfo {
+                scene: "pile".into(),
+                objects: "objects/clutter".into(),
+                object_set: vec!["box_000".into()],
+                objects_per_round: 1,
+                rounds: 4,
+                policy: "antipodal".into(),
+                model: None,
+                instruction: None,
+                segmentation: "none".into(),
+                seed,
+            },
+            shard,
+            rounds: ids
+                .iter()
+                .map(|&round_id| RoundRecord {
+                    round_id,
+                    seed: 0,
+                    draws: 1,
+                    object_count: 1,
+                    objects: vec!["box_000".into()],
+                    grasps: Vec::new(),
+                    removed: 1,
+                    end: RoundEnd::Cleared,
+                    error: None,
+                    task: None,
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn shards_merge_in_round_order_and_mismatches_are_errors() {
+        let merged = merge_parts(&[part([1, 2], &[1, 3], 0), part([0, 2], &[0, 2], 0)]).unwrap();
+        let ids: Vec<usize> = merged.rounds.iter().map(|r| r.round_id).collect();
+        assert_eq!((ids, merged.shard), (vec![0, 1, 2, 3], [0, 1]));
+        let twice = merge_parts(&[part([0, 2], &[0], 0), part([0, 2], &[0], 0)]);
+        assert!(twice.unwrap_err().to_string().contains("given twice"));
+        let other = merge_parts(&[part([0, 2], &[0], 0), part([1, 2], &[1], 9)]);
+        assert!(other.unwrap_err().to_string().contains("same run"));
+        assert!(merge_parts(&[]).is_err());
+    }
+
+    #[test]
+    fn declutter_counts_drawn_rounds_and_bounds_are_judged() {
+        let mut p = part([0, 1], &[0, 1], 0);
+        p.rounds[1].end = RoundEnd::Undrawn;
+        p.rounds[1].object_count = 0;
+        p.rounds[1].removed = 0;
+        let s = p.summary();
+        assert_eq!((s.undrawn, s.declutter.k, s.declutter.n), (1, 1, 1));
+        let expect = Expect {
+            min_declutter_rate: Some(0.5),
+            min_task_success_rate: Some(0.1),
+            ..Expect::default()
+        };
+        let unmet = s.unmet(&expect);
+        assert_eq!(unmet.len(), 1, "{unmet:?}");
+        assert!(unmet[0].contains("no task"));
+        assert_eq!(rounds_csv(&p.rounds), "round_id,object_count\n0,1\n");
+    }
+}

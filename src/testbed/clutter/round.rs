@@ -266,7 +266,7 @@ fn round(c: &Clutter, id: usize, seed: u64) -> RoundRecord {
         };
 
         let t = Instant::now();
-        let rises: Vec<f32> = (0..present.len())
+        let heights: Vec<f32> = (0..present.len())
             .map(|i| world.object_pose(i).translation.z)
             .collect();
         let run = execute_grasp_in(
@@ -282,7 +282,7 @@ fn round(c: &Clutter, id: usize, seed: u64) -> RoundRecord {
 
         // Lifted clear of the table: risen by at least half the lift with the hand.
         let lifted: Vec<bool> = (0..present.len())
-            .map(|i| after.object_pose(i).translation.z - rises[i] >= c.config.lift_height * 0.5)
+            .map(|i| after.object_pose(i).translation.z - heights[i] >= c.config.lift_height * 0.5)
             .collect();
         let target = (!outcome.close_contacts.is_empty()).then_some(run.target);
         let success = lifted.iter().any(|&l| l);
