@@ -403,3 +403,40 @@ fn bad_input_is_a_clear_error_not_a_panic() {
         );
     }
 }
+
+#[test]
+fn an_outside_planner_clears_rounds_and_its_failures_end_them_as_planner_errors() {
+    let planner = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/reference_policy.py");
+    let with = |flags: &str, segmentation| ClutterOptions {
+        policy: format!("external:python3 {planner} {flags}"),
+        segmentation,
+        ..options(SceneKind::Packed, 2)
+    };
+    // The reference planner's top-down pinches on the whole scene's cloud, instance ids
+    // given, in a camera frame: grasps run and objects are removed.
+    let good = run(with("--frame cam0", Segmentation::Gt));
+    assert!(
+        good.rounds.iter().map(|r| r.removed).sum::<usize>() > 0,
+        "{:?}",
+        good.rounds
+    );
+    // A skewed rotation ends the round as PlannerError, with the reason.
+    let bad = run(with("--skew", Segmentation::None));
+    for r in &bad.rounds {
+        assert_eq!(r.end, RoundEnd::PlannerError, "{r:?}");
+        assert!(
+            r.error
+                .as_deref()
+                .is_some_and(|e| e.contains("orthonormal"))
+        );
+    }
+    // A SPEC that is no policy is a clear error before any round.
+    let e = Clutter::load(ClutterOptions {
+        policy: "extrenal:python3 p.py".into(),
+        ..options(SceneKind::Packed, 1)
+    })
+    .err()
+    .unwrap()
+    .to_string();
+    assert!(e.contains("unknown policy"), "{e}");
+}

@@ -25,7 +25,8 @@ pub struct ClutterArgs {
     /// Rounds.
     #[arg(long, default_value_t = 100)]
     rounds: usize,
-    /// Policy: centroid, random, antipodal, affordance.
+    /// Policy: centroid, random, antipodal, affordance, or an outside planner's SPEC
+    /// ("external:PROGRAM ARG...", http://HOST:PORT/PATH; docs/policy-protocol.md).
     #[arg(long, default_value = "antipodal")]
     policy: String,
     /// Model SPEC scoring the points for the policy (default: none).

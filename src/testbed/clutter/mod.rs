@@ -135,9 +135,9 @@ pub enum ClutterError {
         /// Why.
         message: String,
     },
-    /// The policy name is unknown.
+    /// The policy is unknown, or an outside planner cannot start.
     #[error(transparent)]
-    Policy(#[from] crate::grasp::UnknownPolicy),
+    Policy(#[from] crate::grasp::policy::PolicySpecError),
     /// The model SPEC does not start.
     #[error("model `{spec}`: {message}")]
     Model {
@@ -251,9 +251,13 @@ pub fn protocol_config() -> TrialConfig {
     }
 }
 
-/// The policy called `name`: the one place a clutter run makes its policy.
-pub fn make_policy(name: &str) -> Result<Box<dyn GraspPolicy>, ClutterError> {
-    Ok(crate::grasp::policy_by_name(name)?)
+/// The policy of `spec` (a shipped name, `external:...`, `http://...`, as for `run`): the
+/// one place a clutter run makes its policy.
+pub fn make_policy(spec: &str) -> Result<Box<dyn GraspPolicy>, ClutterError> {
+    Ok(crate::grasp::policy::policy_from_spec(
+        spec,
+        crate::testbed::runner::Pool::POLICY_TIMEOUT,
+    )?)
 }
 
 /// A clutter run ready to go: its options and everything loaded once.

@@ -14,7 +14,7 @@ use super::{Clutter, Segmentation};
 use crate::affordance::model::{GroundTruth, ModelInput};
 use crate::grasp::score::score_outcome;
 use crate::grasp::trial::{GraspTarget, execute_grasp_in};
-use crate::grasp::{CameraView, Observation};
+use crate::grasp::{CameraView, Observation, PolicyError};
 use crate::seed::derive_seed;
 use crate::sensor::render::RenderScene;
 use crate::sensor::sampling::{SamplingMethod, sample_indices};
@@ -36,6 +36,9 @@ pub enum RoundEnd {
     NoGrasp,
     /// Two grasps in a row lifted nothing.
     TwoFailures,
+    /// An outside planner failed or answered unusable grasps (the reason is the round's
+    /// `error`).
+    PlannerError,
     /// The model failed on the scene.
     ModelError,
     /// No scene could be drawn.
@@ -51,6 +54,7 @@ impl RoundEnd {
             RoundEnd::Cleared => "Cleared",
             RoundEnd::NoGrasp => "NoGrasp",
             RoundEnd::TwoFailures => "TwoFailures",
+            RoundEnd::PlannerError => "PlannerError",
             RoundEnd::ModelError => "ModelError",
             RoundEnd::Undrawn => "Undrawn",
             RoundEnd::Crashed => "Crashed",
@@ -259,7 +263,10 @@ fn round(c: &Clutter, id: usize, seed: u64) -> RoundRecord {
                 break;
             }
             Err(e) => {
-                record.end = RoundEnd::NoGrasp;
+                record.end = match e {
+                    PolicyError::Planner(_) => RoundEnd::PlannerError,
+                    _ => RoundEnd::NoGrasp,
+                };
                 record.error = Some(e.to_string());
                 break;
             }
