@@ -335,9 +335,9 @@ pub enum GraspTarget {
 
 /// Executes `grasp` as [`execute_grasp`] does and hands back the world at the end of the
 /// trial (the gripper still in it) and the object judged, so a caller can see where every
-/// object ended up — which were lifted — and go on with the scene (clutter removal). The outcome's object is the
-/// one `target` says; with [`GraspTarget::Touched`] on a world without objects the trial
-/// ends as [`FailureCause::NoContact`] before the gripper appears.
+/// object ended up (which were lifted) and go on with the scene, as clutter removal does.
+/// The outcome's object is the one `target` says; on a world without objects the trial ends
+/// as [`FailureCause::NoContact`] before the gripper appears.
 pub fn execute_grasp_in(
     world: World,
     gripper: &Arc<GripperAsset>,
