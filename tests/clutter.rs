@@ -6,6 +6,7 @@
 mod common;
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use common::{graspbed, repo, temp_dir};
 use graspbed::grasp::geometry::GripperGeometry;
@@ -194,12 +195,12 @@ fn rounds_stop_when_cleared_when_no_grasp_is_found_and_after_two_failures() {
         seed: 5,
         ..ClutterOptions::new(&set, SceneKind::Packed)
     };
-    let with = |policy: Box<dyn GraspPolicy>| {
+    let with = |policy: Arc<dyn GraspPolicy>| {
         let c = Clutter::with(base.clone(), policy, None).unwrap();
         clutter::run_clutter(&c, &graspbed::progress::Silent).unwrap()
     };
 
-    let nothing = with(Box::new(Scripted::Nothing));
+    let nothing = with(Arc::new(Scripted::Nothing));
     for r in &nothing.rounds {
         assert_eq!(r.end, RoundEnd::NoGrasp, "{r:?}");
         assert!(r.grasps.is_empty() && r.object_count == 2);
@@ -207,7 +208,7 @@ fn rounds_stop_when_cleared_when_no_grasp_is_found_and_after_two_failures() {
     let s = nothing.summary();
     assert_eq!((s.grasp_success.n, s.declutter.k, s.declutter.n), (0, 0, 4));
 
-    let miss = with(Box::new(Scripted::Miss));
+    let miss = with(Arc::new(Scripted::Miss));
     for r in &miss.rounds {
         assert_eq!(r.end, RoundEnd::TwoFailures, "{r:?}");
         assert_eq!(r.grasps.len(), 2, "two failures end the round");
@@ -215,7 +216,7 @@ fn rounds_stop_when_cleared_when_no_grasp_is_found_and_after_two_failures() {
         assert_eq!(r.grasps[0].cause.as_deref(), Some("NoContact"));
     }
 
-    let good = with(clutter::make_policy("antipodal").unwrap());
+    let good = with(graspbed::grasp::policy_by_name("antipodal").unwrap().into());
     for r in &good.rounds {
         assert_eq!(r.end, RoundEnd::Cleared, "{r:?}");
         assert_eq!(r.removed, r.object_count);
@@ -439,4 +440,34 @@ fn an_outside_planner_clears_rounds_and_its_failures_end_them_as_planner_errors(
     .unwrap()
     .to_string();
     assert!(e.contains("unknown policy"), "{e}");
+}
+
+#[test]
+fn a_clutter_scenario_runs_the_policy_a_pool_holds_by_name() {
+    use graspbed::testbed::runner::{Pool, RunOptions, run_scenarios_in};
+    // What the Python package does with policy=callable: the policy is in the pool by name.
+    let mut pool = Pool::default();
+    pool.insert_policy("scripted:nothing", Arc::new(Scripted::Nothing));
+    let scenario =
+        graspbed::testbed::scenario::Scenario::load(&repo("scenarios/clutter_packed.toml"))
+            .unwrap();
+    let options = RunOptions {
+        policy: Some("scripted:nothing".into()),
+        trials: Some(2),
+        ..RunOptions::default()
+    };
+    let run = run_scenarios_in(
+        vec![scenario],
+        &options,
+        &mut pool,
+        &graspbed::progress::Silent,
+    )
+    .unwrap();
+    let summary = run.report.scenarios[0].clutter.as_ref().unwrap();
+    assert_eq!(summary.rounds, 2);
+    assert_eq!(
+        summary.grasp_success.n, 0,
+        "the scripted policy never grasps"
+    );
+    assert_eq!(summary.ends.get("NoGrasp"), Some(&2), "{:?}", summary.ends);
 }

@@ -584,7 +584,7 @@ pub fn run_scenarios_in(
         all_cells.push(cells);
     }
     for s in clutter {
-        reports.push(super::clutter::run_scenario(s, options, progress)?);
+        reports.push(super::clutter::run_scenario(s, options, models, progress)?);
     }
     Ok(ScenarioRun {
         assets: scenarios,

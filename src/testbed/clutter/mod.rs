@@ -39,6 +39,7 @@ use crate::seed::derive_seed;
 use crate::sensor::DepthNoise;
 use crate::sensor::render::MeshBvhCache;
 use crate::shard::Shard;
+use crate::testbed::runner::Pool;
 
 /// How a round's objects are put on the table.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -136,8 +137,8 @@ pub enum ClutterError {
         message: String,
     },
     /// The policy is unknown, or an outside planner cannot start.
-    #[error(transparent)]
-    Policy(#[from] crate::grasp::policy::PolicySpecError),
+    #[error("{0}")]
+    Policy(String),
     /// The model SPEC does not start.
     #[error("model `{spec}`: {message}")]
     Model {
@@ -251,15 +252,6 @@ pub fn protocol_config() -> TrialConfig {
     }
 }
 
-/// The policy of `spec` (a shipped name, `external:...`, `http://...`, as for `run`): the
-/// one place a clutter run makes its policy.
-pub fn make_policy(spec: &str) -> Result<Box<dyn GraspPolicy>, ClutterError> {
-    Ok(crate::grasp::policy::policy_from_spec(
-        spec,
-        crate::testbed::runner::Pool::POLICY_TIMEOUT,
-    )?)
-}
-
 /// A clutter run ready to go: its options and everything loaded once.
 pub struct Clutter {
     /// The options.
@@ -271,7 +263,7 @@ pub struct Clutter {
     /// The object set.
     pub objects: Vec<Arc<ObjectAsset>>,
     /// The policy.
-    pub policy: Box<dyn GraspPolicy>,
+    pub policy: Arc<dyn GraspPolicy>,
     /// The model, when one scores the points.
     pub model: Option<Model>,
     /// The language task, with an instruction.
@@ -283,14 +275,21 @@ pub struct Clutter {
 }
 
 impl Clutter {
-    /// Checks the options and loads the gripper, the object set, the policy and the model.
+    /// Checks the options and loads the gripper, the object set, the policy and the model
+    /// (their SPECs as `run` takes them: a shipped name, `external:...`, `http://...`).
     pub fn load(options: ClutterOptions) -> Result<Clutter, ClutterError> {
-        let policy = make_policy(&options.policy)?;
+        Clutter::load_in(options, &mut Pool::default())
+    }
+
+    /// As [`Clutter::load`], taking the policy and the model from `pool` (where `graspbed
+    /// run` and the Python package keep what they started, and in-process ones by name).
+    pub fn load_in(options: ClutterOptions, pool: &mut Pool) -> Result<Clutter, ClutterError> {
+        let policy = pool.policy(&options.policy).map_err(ClutterError::Policy)?;
         let model = match &options.model {
             None => None,
-            Some(spec) => Some(Model::from_spec(spec).map_err(|e| ClutterError::Model {
+            Some(spec) => Some(pool.get(spec).map_err(|message| ClutterError::Model {
                 spec: spec.clone(),
-                message: e.to_string(),
+                message,
             })?),
         };
         Clutter::with(options, policy, model)
@@ -300,7 +299,7 @@ impl Clutter {
     /// them are then only labels).
     pub fn with(
         options: ClutterOptions,
-        policy: Box<dyn GraspPolicy>,
+        policy: Arc<dyn GraspPolicy>,
         model: Option<Model>,
     ) -> Result<Clutter, ClutterError> {
         if options.objects_per_round == 0 {
@@ -432,6 +431,7 @@ pub fn options_of_scenario(
 pub fn run_scenario(
     s: super::scenario::Scenario,
     run: &super::runner::RunOptions,
+    pool: &mut Pool,
     progress: &dyn Progress,
 ) -> Result<super::report::ScenarioReport, super::runner::RunError> {
     let fail = |e: ClutterError| {
@@ -452,7 +452,7 @@ pub fn run_scenario(
         .as_ref()
         .and_then(|c| c.model.as_ref().map(|m| m.value.clone()));
     let judged = options.policy == s.policy.value && options.model == spec_model;
-    let clutter = Clutter::load(options).map_err(fail)?;
+    let clutter = Clutter::load_in(options, pool).map_err(fail)?;
     let part = run_clutter(&clutter, progress)?;
     let summary = part.summary();
     let unmet = if judged {
