@@ -32,28 +32,20 @@ Misbehaviour, for the tests:
   --refuse           answer {"error": ...}
 """
 import argparse
-import importlib.util
 import json
 import math
 import os
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
 
-def load_serve():
-    """The checkout's graspbed.serve (pure Python: numpy and the standard library), loaded
-    from its file so this works before the compiled package is built; with graspbed
-    installed, `from graspbed import serve` is the same module."""
-    path = Path(__file__).resolve().parent.parent / "python" / "graspbed" / "serve.py"
-    spec = importlib.util.spec_from_file_location("graspbed_serve", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-serve = load_serve()
+# graspbed.serve from the checkout, as the reference model server loads it (pure Python, so
+# this works before the compiled package is built).
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from reference_server import serve  # noqa: E402
 
 CONTACT_GRASPNET_DEPTH = 0.1034  # Contact-GraspNet's base-to-fingertips distance
 GRASPNET_DEPTH = 0.02  # the depth our GraspNet rows declare

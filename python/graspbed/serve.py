@@ -49,7 +49,30 @@ class RequestError(ValueError):
     the server)."""
 
 
-class ModelServer:
+class _Server:
+    """What the model and the planner servers share: the handshake from the options they
+    announce, and one request's text to one answer's text (``answer`` and
+    ``encode_answer`` are each server's own)."""
+
+    def _hello(self, **options: bool) -> dict:
+        hello = {"name": self.name, "version": self.version, "protocol": PROTOCOL_VERSION}
+        hello.update({k: True for k, on in options.items() if on})
+        return hello
+
+    def handshake_text(self) -> str:
+        """The handshake as JSON text."""
+        return json.dumps(self.handshake())
+
+    def answer_text(self, text: str) -> str:
+        """`answer` from request text to answer text (one JSON line without its newline)."""
+        try:
+            request = json.loads(text)
+        except ValueError as e:
+            return self.encode_answer({"id": None, "error": f"bad request: not JSON ({e})"})
+        return self.encode_answer(self.answer(request))
+
+
+class ModelServer(_Server):
     """The protocol around a predict function, without a transport: the handshake and the
     answer to one request.
 
@@ -82,12 +105,7 @@ class ModelServer:
 
     def handshake(self) -> dict:
         """The first thing the server says: name, version, protocol and its options."""
-        hello = {"name": self.name, "version": self.version, "protocol": PROTOCOL_VERSION}
-        if self.binary:
-            hello["binary"] = True
-        if self.batch:
-            hello["batch"] = True
-        return hello
+        return self._hello(binary=self.binary, batch=self.batch)
 
     def answer(self, request: Any) -> dict:
         """The answer to one parsed request (a dict): ``{"id", "scores" | "scores_b64" |
@@ -131,14 +149,6 @@ class ModelServer:
                 entries[i] = self._entry(r)
         return {"id": rid, "batch": entries}
 
-    def answer_text(self, text: str) -> str:
-        """`answer` from request text to answer text (one JSON line without its newline)."""
-        try:
-            request = json.loads(text)
-        except ValueError as e:
-            return self.encode_answer({"id": None, "error": f"bad request: not JSON ({e})"})
-        return self.encode_answer(self.answer(request))
-
     def scores_entry(self, scores: np.ndarray) -> dict:
         """One cloud's scores in the announced form: ``scores_b64`` (base64 of little-endian
         f32) when binary, else ``scores`` (a JSON list; non-finite values as null, which
@@ -149,10 +159,6 @@ class ModelServer:
         if not np.isfinite(scores).all():
             values = [v if np.isfinite(v) else None for v in values]
         return {"scores": values}
-
-    def handshake_text(self) -> str:
-        """The handshake as JSON text."""
-        return json.dumps(self.handshake())
 
     def encode_answer(self, answer: dict) -> str:
         """The JSON text of an answer."""
@@ -452,7 +458,7 @@ def encode_policy_answer(answer: dict) -> str:
     return json.dumps(answer, default=_plain, allow_nan=False)
 
 
-class PlannerServer:
+class PlannerServer(_Server):
     """The planner protocol (docs/policy-protocol.md) around ``plan(request) -> answer``,
     without a transport; :func:`serve_policy` runs one over stdio or HTTP. ``plan`` gets the
     request decoded by :func:`decode_policy_request` and returns the answer without its
@@ -473,17 +479,8 @@ class PlannerServer:
         self._lock = threading.Lock()
 
     def handshake(self) -> dict:
-        hello = {"name": self.name, "version": self.version, "protocol": PROTOCOL_VERSION}
-        if self.binary:
-            hello["binary"] = True
-        if self.depth:
-            hello["depth"] = True
-        if self.batch:
-            hello["batch"] = True
-        return hello
-
-    def handshake_text(self) -> str:
-        return json.dumps(self.handshake())
+        """The first thing the server says: name, version, protocol and its options."""
+        return self._hello(binary=self.binary, depth=self.depth, batch=self.batch)
 
     def answer(self, request: Any) -> dict:
         """The answer to one parsed request; never raises."""
@@ -529,17 +526,12 @@ class PlannerServer:
         return {"batch": out}
 
     def encode_answer(self, answer: dict) -> str:
+        """The JSON text of an answer; one that is not JSON (a NaN, an object json cannot
+        write) becomes that request's error."""
         try:
             return encode_policy_answer(answer)
         except (TypeError, ValueError) as e:
             return json.dumps({"id": answer.get("id"), "error": f"the answer is not JSON: {e}"})
-
-    def answer_text(self, text: str) -> str:
-        try:
-            request = json.loads(text)
-        except ValueError as e:
-            return self.encode_answer({"id": None, "error": f"bad request: not JSON ({e})"})
-        return self.encode_answer(self.answer(request))
 
 
 def serve_policy(
