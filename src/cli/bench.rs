@@ -1,4 +1,5 @@
-//! `graspbed bench`: the cost of a trial, of ray casting and of a closed-loop trial.
+//! `graspbed bench`: the cost of a trial, of ray casting, of a closed-loop trial and of
+//! resolving an instruction.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -40,6 +41,19 @@ pub enum BenchCommand {
         /// Look with only the scenario's first N cameras (default: all of them).
         #[arg(long)]
         views: Option<usize>,
+        /// Print as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The default instruction resolver: time per instruction over a labelled file's texts
+    /// (one thread, the resolver built once).
+    Resolve {
+        /// The texts, one `label<TAB>text` per line.
+        #[arg(long, default_value = "tests/data/instructions/tuning.tsv")]
+        file: PathBuf,
+        /// Passes over the file.
+        #[arg(long, default_value_t = 50)]
+        passes: usize,
         /// Print as JSON.
         #[arg(long)]
         json: bool,
@@ -88,6 +102,18 @@ pub fn bench(c: BenchCommand, out: &mut String) -> anyhow::Result<()> {
                 line(out, serde_json::to_string_pretty(&b)?);
             } else {
                 line(out, b);
+            }
+        }
+        BenchCommand::Resolve { file, passes, json } => {
+            let texts: Vec<String> = crate::affordance::instruction::read_labelled(&file)?
+                .into_iter()
+                .map(|l| l.text)
+                .collect();
+            let b = bench::bench_resolve(&texts, passes)?;
+            if json {
+                line(out, serde_json::to_string_pretty(&b)?);
+            } else {
+                line(out, b.to_text(&file.display().to_string()));
             }
         }
         BenchCommand::Trial {

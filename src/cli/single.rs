@@ -97,23 +97,68 @@ pub fn check(a: CheckArgs, out: &mut String) -> anyhow::Result<()> {
 /// `graspbed resolve`.
 #[derive(Args)]
 pub struct ResolveArgs {
-    /// The texts.
-    #[arg(required = true)]
+    /// The texts (none with --eval or --fit-calibration).
+    #[arg(required_unless_present_any = ["eval", "fit_calibration"])]
     texts: Vec<String>,
     /// Extra phrasings, one `label<TAB>phrase` per line.
     #[arg(long)]
     phrasings: Option<PathBuf>,
+    /// Show why: the words read, the cues hit with their weights, the frames, the objects
+    /// and their prior, every label's score and the confidence (text, not JSON).
+    #[arg(long)]
+    explain: bool,
+    /// Measure the resolver on a labelled file (`label<TAB>text`): top-1 per label, the
+    /// unknown rate, the reliability table and the expected calibration error.
+    #[arg(long, value_name = "FILE")]
+    eval: Option<PathBuf>,
+    /// With --eval: list the lines resolved wrongly. Never use it on a held-apart file
+    /// while tuning.
+    #[arg(long, requires = "eval")]
+    errors: bool,
+    /// Fit the confidence model on a labelled file (the tuning part only) and print it.
+    #[arg(long, value_name = "FILE")]
+    fit_calibration: Option<PathBuf>,
+    /// With --eval or --fit-calibration: print JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 pub fn resolve(a: ResolveArgs, out: &mut String) -> anyhow::Result<()> {
-    let mut resolver = crate::affordance::instruction::Resolver::new();
-    if let Some(file) = a.phrasings {
+    use crate::affordance::instruction::{Resolver, evaluate, fit_calibration, read_labelled};
+    let mut resolver = Resolver::new();
+    if let Some(file) = &a.phrasings {
         resolver = resolver
-            .with_phrasings_file(&file)
+            .with_phrasings_file(file)
             .map_err(anyhow::Error::msg)?;
     }
-    for text in a.texts {
-        line(out, serde_json::to_string(&resolver.resolve(&text))?);
+    if let Some(file) = &a.fit_calibration {
+        let c = fit_calibration(&resolver, &read_labelled(file)?);
+        if a.json {
+            line(out, serde_json::to_string_pretty(&c)?);
+        } else {
+            line(
+                out,
+                format!(
+                    "bias: {:.4}, log_score: {:.4}, margin: {:.4}",
+                    c.bias, c.log_score, c.margin
+                ),
+            );
+        }
+    }
+    if let Some(file) = &a.eval {
+        let e = evaluate(&resolver, &read_labelled(file)?);
+        if a.json {
+            line(out, serde_json::to_string_pretty(&e)?);
+        } else {
+            out.push_str(&e.to_text(a.errors));
+        }
+    }
+    for text in &a.texts {
+        if a.explain {
+            out.push_str(&resolver.explain(text).to_text());
+        } else {
+            line(out, serde_json::to_string(&resolver.resolve(text))?);
+        }
     }
     Ok(())
 }

@@ -302,3 +302,62 @@ pub fn bench_loop(
         speedup: tpsn / tps1,
     })
 }
+
+/// Figures of the resolver benchmark (`graspbed bench resolve`).
+#[derive(Debug, Serialize)]
+pub struct ResolveBench {
+    /// Texts in the file.
+    pub texts: usize,
+    /// Passes over them.
+    pub passes: usize,
+    /// Building the default resolver (compiling its tables), ms.
+    pub build_ms: f64,
+    /// Mean time per instruction over all passes, microseconds.
+    pub mean_us: f64,
+    /// Median over texts of each text's mean time, microseconds.
+    pub median_us: f64,
+    /// The slowest text's mean time, microseconds.
+    pub max_us: f64,
+}
+
+impl ResolveBench {
+    /// The figures in words, as `graspbed bench resolve` prints them for `file`.
+    pub fn to_text(&self, file: &str) -> String {
+        format!(
+            "resolver benchmark: {} texts of {file}, {} passes, one thread\n  build {:.2} ms; per instruction: mean {:.1} us, median {:.1} us, slowest text {:.1} us",
+            self.texts, self.passes, self.build_ms, self.mean_us, self.median_us, self.max_us
+        )
+    }
+}
+
+/// Times [`crate::affordance::instruction::Resolver::resolve`] on `texts`, `passes` times
+/// each, on one thread; the resolver is built once, as every caller does.
+pub fn bench_resolve(texts: &[String], passes: usize) -> anyhow::Result<ResolveBench> {
+    use crate::affordance::instruction::Resolver;
+    if texts.is_empty() || passes == 0 {
+        anyhow::bail!("--passes must be at least 1 and the file must hold at least one text");
+    }
+    let start = Instant::now();
+    let resolver = Resolver::new();
+    let build_ms = start.elapsed().as_secs_f64() * 1e3;
+    let mut per_text = vec![0.0f64; texts.len()];
+    let start = Instant::now();
+    for _ in 0..passes {
+        for (t, text) in texts.iter().enumerate() {
+            let one = Instant::now();
+            std::hint::black_box(resolver.resolve(std::hint::black_box(text)));
+            per_text[t] += one.elapsed().as_secs_f64();
+        }
+    }
+    let total = start.elapsed().as_secs_f64();
+    let mut means: Vec<f64> = per_text.iter().map(|s| s / passes as f64 * 1e6).collect();
+    means.sort_by(f64::total_cmp);
+    Ok(ResolveBench {
+        texts: texts.len(),
+        passes,
+        build_ms,
+        mean_us: total / (texts.len() * passes) as f64 * 1e6,
+        median_us: means[means.len() / 2],
+        max_us: means[means.len() - 1],
+    })
+}

@@ -1,0 +1,1005 @@
+//! The default resolver: free text to the affordance label it asks for, with a calibrated
+//! confidence and an explanation.
+//!
+//! How it decides, in order:
+//! 1. normalise ([`super::normalise`]): lower case, contractions, British spellings, one typo
+//!    forgiven on vocabulary words, lemmas; the text is cut into clauses (punctuation, "and",
+//!    "then", "but"; a purpose clause "so I can ..." counts half);
+//! 2. cues ([`super::cues`]): each cue phrase found in a clause adds its weight to its label;
+//!    words after "not", "no", "without" do not count;
+//! 3. frames: the syntax that decides between labels a verb alone cannot ("put X in Y" is
+//!    contain, "put X on Y" support, "put X on" wear, "pour X into Y" contain for Y, pushing a
+//!    button is pressing, a manner verb beats its result "pull the door open");
+//! 4. the object prior ([`super::lexicon`]): labels no mentioned object affords are damped;
+//! 5. a statement that only describes ("The handle is chipped.") keeps verb evidence only;
+//! 6. below a minimum score the text asks for nothing: unknown;
+//! 7. the confidence is a logistic function of the winner's score and its margin, fit on the
+//!    tuning part of the evaluation set (`graspbed resolve --fit-calibration FILE`).
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde::Serialize;
+
+use super::cues::{CUES, CueKind};
+use super::eval::read_labelled;
+use super::lexicon::{HAND_WORDS, KEY_WORDS, OBJECTS, ObjectName};
+use super::normalise::{Normaliser, Word};
+use crate::asset::label::Affordance;
+
+/// Below this score (after frames and the prior) a text asks for no affordance.
+pub const UNKNOWN_BELOW: f32 = 1.5;
+
+/// How much a label no mentioned object affords keeps of its score.
+const OFF_PRIOR: f32 = 0.7;
+
+/// The weight of a cue in a purpose clause ("... so I can see underneath"): the main clause
+/// says what to do, the purpose clause why.
+const PURPOSE_WEIGHT: f32 = 0.5;
+
+/// The confidence model: `sigmoid(bias + log_score * ln(score) + margin * (score - rival) /
+/// score)`, where `rival` is the best other label's score.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Calibration {
+    /// Intercept.
+    pub bias: f32,
+    /// Weight of the log of the winner's score.
+    pub log_score: f32,
+    /// Weight of the relative margin over the runner-up.
+    pub margin: f32,
+}
+
+/// The calibration of the built-in resolver. Fit on tests/data/instructions/tuning.tsv only
+/// (`graspbed resolve --fit-calibration tests/data/instructions/tuning.tsv`), 2026-12-23.
+pub const CALIBRATION: Calibration = Calibration {
+    bias: 0.8140,
+    log_score: 1.9391,
+    margin: 1.4050,
+};
+
+impl Calibration {
+    /// The confidence of a label scored `score` when the best other label scored `rival`.
+    pub fn confidence(&self, score: f32, rival: f32) -> f32 {
+        if score <= 0.0 {
+            return 0.0;
+        }
+        let z = self.bias + self.log_score * score.ln() + self.margin * (score - rival) / score;
+        1.0 / (1.0 + (-z).exp())
+    }
+}
+
+/// What a text asks for.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Resolution {
+    /// The text.
+    pub text: String,
+    /// The best label, or `None` when the text asks for no affordance ("Hi").
+    pub label: Option<Affordance>,
+    /// Confidence in `label`, in [0, 1]: calibrated, so among resolutions of confidence
+    /// about 0.8, about 80 % are right. 0 when `label` is `None`.
+    pub confidence: f32,
+    /// Other labels the text may mean, best first.
+    pub alternatives: Vec<Alternative>,
+}
+
+/// Another label a text may mean.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Alternative {
+    /// The label.
+    pub label: Affordance,
+    /// Its confidence, in [0, 1].
+    pub confidence: f32,
+}
+
+#[derive(Clone, Debug)]
+struct CompiledCue {
+    label: Affordance,
+    phrase: String,
+    lemmas: Vec<String>,
+    weight: f32,
+    kind: CueKind,
+}
+
+#[derive(Clone, Debug)]
+struct CompiledObject {
+    lemmas: Vec<String>,
+    name: ObjectName,
+}
+
+/// Resolves free text to affordance labels. A pure function of the text: the same text
+/// always gives the same resolution. Build one and reuse it (building compiles the tables).
+#[derive(Clone, Debug)]
+pub struct Resolver {
+    normaliser: Normaliser,
+    cues: Vec<CompiledCue>,
+    objects: Vec<CompiledObject>,
+    /// First lemmas of the verb cues: a clause starting with one is an imperative.
+    verb_heads: std::collections::BTreeSet<String>,
+    calibration: Calibration,
+}
+
+impl Default for Resolver {
+    fn default() -> Self {
+        let mut phrases: Vec<(Affordance, String, f32, CueKind)> = CUES
+            .iter()
+            .map(|(l, p, w, k)| (*l, p.to_string(), *w, *k))
+            .collect();
+        for label in Affordance::ALL {
+            phrases.push((label, label.name().replace('_', " "), 3.0, CueKind::Verb));
+            phrases.push((label, label.verb().to_string(), 3.0, CueKind::Verb));
+        }
+        Resolver::from_tables(phrases)
+    }
+}
+
+/// A clause of the text: its words and the weight its cues count with.
+struct Clause {
+    words: Vec<Token>,
+    weight: f32,
+}
+
+#[derive(Clone, Debug)]
+struct Token {
+    lemma: String,
+    negated: bool,
+    /// After a determiner ("the keys"): a noun, so not the head of a phrasal verb ("key in").
+    noun: bool,
+    /// Right after a copula ("is empty"): a predicate, so not a verb at all.
+    predicate: bool,
+}
+
+/// Everything the resolver found in one text; [`Resolver::explain`] returns it.
+#[derive(Clone, Debug, Serialize)]
+pub struct Explanation {
+    /// The words matched, with typo corrections shown as `written->read`.
+    pub words: Vec<String>,
+    /// The cues hit: label, phrase, weight counted.
+    pub cues: Vec<(Affordance, String, f32)>,
+    /// The frames (syntactic rules) that fired, as sentences.
+    pub frames: Vec<String>,
+    /// The objects named and their categories.
+    pub objects: Vec<(String, String)>,
+    /// The labels the named objects afford (empty: no object named, no prior).
+    pub prior: Vec<Affordance>,
+    /// Whether the text was read as a statement that asks for nothing (nouns ignored).
+    pub statement: bool,
+    /// Every label's final score, best first.
+    pub scores: Vec<(Affordance, f32)>,
+    /// The decision.
+    pub resolution: Resolution,
+}
+
+impl Explanation {
+    /// The explanation as text, for `graspbed resolve --explain`.
+    pub fn to_text(&self) -> String {
+        let mut s = String::new();
+        let r = &self.resolution;
+        let _ = writeln!(s, "text: {:?}", r.text);
+        let _ = writeln!(s, "words: {}", self.words.join(" "));
+        if self.cues.is_empty() {
+            let _ = writeln!(s, "cues: none");
+        }
+        for (label, phrase, w) in &self.cues {
+            let _ = writeln!(s, "cue: {label:<10} {w:>5.2}  {phrase:?}");
+        }
+        for f in &self.frames {
+            let _ = writeln!(s, "frame: {f}");
+        }
+        for (phrase, category) in &self.objects {
+            let _ = writeln!(s, "object: {phrase:?} -> {category}");
+        }
+        if !self.prior.is_empty() {
+            let names: Vec<&str> = self.prior.iter().map(|a| a.name()).collect();
+            let _ = writeln!(s, "prior: {}", names.join(", "));
+        }
+        if self.statement {
+            let _ = writeln!(s, "statement: describes, asks nothing; nouns ignored");
+        }
+        let scores: Vec<String> = self
+            .scores
+            .iter()
+            .map(|(l, v)| format!("{l} {v:.2}"))
+            .collect();
+        let _ = writeln!(
+            s,
+            "scores: {}",
+            if scores.is_empty() {
+                "none".to_string()
+            } else {
+                scores.join(", ")
+            }
+        );
+        match r.label {
+            Some(l) => {
+                let _ = writeln!(s, "label: {l}  confidence: {:.2}", r.confidence);
+            }
+            None => {
+                let _ = writeln!(s, "label: unknown (best score below {UNKNOWN_BELOW})");
+            }
+        }
+        s
+    }
+}
+
+/// Verbs that put one thing in or on another: their preposition decides the label.
+const PLACE_VERBS: &[&str] = &[
+    "balance", "put", "place", "set", "drop", "toss", "throw", "dump", "bung", "chuck", "stick",
+    "pop", "stack", "rest", "lay", "leave", "stash", "tuck", "store", "keep", "load", "pack",
+    "stuff", "hang", "stand", "slide",
+];
+/// Verbs that, with a bare "on", put clothing on ("put your hat on", "try the cap on").
+const WEAR_VERBS: &[&str] = &["put", "slip", "pull", "try", "get", "pop", "have"];
+const GRASP_VERBS: &[&str] = &[
+    "grasp", "grab", "grip", "hold", "take", "clutch", "pick", "carry",
+];
+/// Rooms and places a thing is taken to.
+const ROOMS: &[&str] = &[
+    "kitchen",
+    "room",
+    "bedroom",
+    "bathroom",
+    "hall",
+    "hallway",
+    "garage",
+    "garden",
+    "office",
+    "lounge",
+    "upstairs",
+    "downstairs",
+    "outside",
+    "car",
+    "basement",
+    "attic",
+    "corner",
+];
+/// Words between a verb and its preposition that are not its object ("lay down on").
+const PARTICLES: &[&str] = &[
+    "down", "up", "back", "out", "yourself", "myself", "over", "right",
+];
+/// Verbs of forcing something into something.
+const THRUST_VERBS: &[&str] = &[
+    "drive", "thrust", "sink", "plunge", "jam", "stick", "push", "force",
+];
+const PULL_VERBS: &[&str] = &["pull", "tug", "yank", "drag", "draw", "haul", "reel"];
+const PUSH_VERBS: &[&str] = &[
+    "push", "shove", "nudge", "hit", "tap", "press", "click", "punch",
+];
+const RESULTS: &[&str] = &["open", "close", "shut"];
+/// Words after which a word is a noun: "the cup" is a mug, "cup it" is wrapping.
+const DETERMINERS: &[&str] = &[
+    "the", "a", "an", "this", "that", "my", "your", "his", "her", "our", "their", "its", "some",
+    "kitchen", "bathroom", "coffee", "tea",
+];
+/// Words that are verbs for the resolver but nouns after a determiner, and what they then read.
+const NOUN_READINGS: &[(&str, &str)] = &[
+    ("cup", "mug"),
+    ("tap", "faucet"),
+    ("watch", "wristwatch"),
+    ("empty", "empties"),
+    ("saw", "handsaw"),
+    ("rest", "remainder"),
+];
+/// Words that open a question.
+const QUESTION_WORDS: &[&str] = &[
+    "which", "where", "what", "how", "can", "could", "is", "do", "should", "would", "will",
+];
+/// Words of a copular statement ("The mug is blue", "The table looks old").
+const COPULAS: &[&str] = &["be", "look", "seem", "feel", "sound"];
+
+impl Resolver {
+    /// The built-in resolver (the cue tables, the lexicon, [`CALIBRATION`]).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    fn from_tables(phrases: Vec<(Affordance, String, f32, CueKind)>) -> Self {
+        let vocabulary: Vec<&str> = phrases
+            .iter()
+            .map(|(_, p, _, _)| p.as_str())
+            .chain(OBJECTS.iter().map(|o| o.phrase))
+            .chain(PLACE_VERBS.iter().copied())
+            .chain(WEAR_VERBS.iter().copied())
+            .chain(["fridge", "handle", "table", "place", "where", "sugar"])
+            .collect();
+        let normaliser = Normaliser::new(vocabulary);
+        let mut r = Resolver {
+            normaliser,
+            cues: Vec::new(),
+            objects: Vec::new(),
+            verb_heads: Default::default(),
+            calibration: CALIBRATION,
+        };
+        for (label, phrase, weight, kind) in phrases {
+            r.add_cue(label, &phrase, weight, kind);
+        }
+        r.verb_heads = r
+            .cues
+            .iter()
+            .filter(|c| c.kind == CueKind::Verb)
+            .map(|c| c.lemmas[0].clone())
+            .collect();
+        r.objects = OBJECTS
+            .iter()
+            .map(|o| CompiledObject {
+                lemmas: r.lemmas(o.phrase),
+                name: *o,
+            })
+            .collect();
+        r
+    }
+
+    fn lemmas(&self, phrase: &str) -> Vec<String> {
+        self.normaliser
+            .words(phrase)
+            .into_iter()
+            .map(|w| w.lemma)
+            .collect()
+    }
+
+    /// Adds a cue; the same words for the same label count once, with the larger weight.
+    fn add_cue(&mut self, label: Affordance, phrase: &str, weight: f32, kind: CueKind) {
+        let lemmas = self.lemmas(phrase);
+        if let Some(c) = self
+            .cues
+            .iter_mut()
+            .find(|c| c.label == label && c.lemmas == lemmas)
+        {
+            c.weight = c.weight.max(weight);
+            if kind == CueKind::Verb {
+                c.kind = kind;
+            }
+        } else if !lemmas.is_empty() {
+            self.cues.push(CompiledCue {
+                label,
+                phrase: phrase.to_string(),
+                lemmas,
+                weight,
+                kind,
+            });
+        }
+    }
+
+    /// The same resolver with another confidence model (used to fit one).
+    pub fn with_calibration(mut self, calibration: Calibration) -> Self {
+        self.calibration = calibration;
+        self
+    }
+
+    /// Adds phrasings from a file: one `label<TAB>phrase` per line (lines starting with `#`
+    /// are comments); each phrase becomes a verb cue of its label, weight 3. The vocabulary
+    /// of the typo tolerance stays the built-in one.
+    pub fn with_phrasings_file(mut self, path: &Path) -> Result<Self, String> {
+        let lines = read_labelled(path).map_err(|e| e.to_string())?;
+        for line in lines {
+            let label = line.label.ok_or_else(|| {
+                format!(
+                    "{}:{}: `unknown` is not an affordance label",
+                    path.display(),
+                    line.line
+                )
+            })?;
+            self.add_cue(label, &line.text, 3.0, CueKind::Verb);
+        }
+        Ok(self)
+    }
+
+    /// Scores every label for `text` (labels with no evidence are absent).
+    pub fn scores(&self, text: &str) -> BTreeMap<Affordance, f32> {
+        self.analyse(text).1.into_iter().collect()
+    }
+
+    /// The label `text` asks for, with a confidence, or unknown.
+    pub fn resolve(&self, text: &str) -> Resolution {
+        self.analyse(text).0
+    }
+
+    /// The resolution with everything that led to it.
+    pub fn explain(&self, text: &str) -> Explanation {
+        let mut e = Explanation {
+            words: Vec::new(),
+            cues: Vec::new(),
+            frames: Vec::new(),
+            objects: Vec::new(),
+            prior: Vec::new(),
+            statement: false,
+            scores: Vec::new(),
+            resolution: Resolution {
+                text: String::new(),
+                label: None,
+                confidence: 0.0,
+                alternatives: Vec::new(),
+            },
+        };
+        let (resolution, scores) = self.run(text, Some(&mut e));
+        e.scores = scores;
+        e.resolution = resolution;
+        e
+    }
+
+    /// The winner's score and the best other label's score: the calibration's inputs.
+    /// `None` when the text resolves to unknown.
+    pub fn raw(&self, text: &str) -> Option<(f32, f32)> {
+        let (r, scores) = self.analyse(text);
+        r.label?;
+        Some((scores[0].1, scores.get(1).map_or(0.0, |s| s.1)))
+    }
+
+    fn analyse(&self, text: &str) -> (Resolution, Vec<(Affordance, f32)>) {
+        self.run(text, None)
+    }
+
+    fn run(
+        &self,
+        text: &str,
+        mut explain: Option<&mut Explanation>,
+    ) -> (Resolution, Vec<(Affordance, f32)>) {
+        let (clauses, words) = self.clauses(text);
+        if let Some(e) = explain.as_deref_mut() {
+            e.words = words
+                .iter()
+                .map(|w| match &w.corrected_from {
+                    Some(from) => format!("{from}->{}", w.text),
+                    None => w.text.clone(),
+                })
+                .collect();
+        }
+        let statement = is_statement(text, &clauses);
+        let mut score = [0.0f32; 18];
+        let mut add = |label: Affordance, w: f32| score[label.channel()] += w;
+
+        // 2. Cues.
+        for cue in &self.cues {
+            if statement && cue.kind == CueKind::Noun {
+                continue;
+            }
+            let longer = 1.0 + 0.25 * (cue.lemmas.len() - 1) as f32;
+            if let Some(c) = clauses.iter().find(|c| {
+                matches_loosely(&c.words, &cue.lemmas, cue.kind == CueKind::Verb, statement)
+            }) {
+                let w = cue.weight * longer * c.weight;
+                add(cue.label, w);
+                if let Some(e) = explain.as_deref_mut() {
+                    e.cues.push((cue.label, cue.phrase.clone(), w));
+                }
+            }
+        }
+
+        // 3. Frames.
+        let mut factor = [1.0f32; 18];
+        // Labels a frame gave to an unnamed or other object ("where can I set my mug": the
+        // surface, not the mug): the named objects' prior does not apply to them.
+        let mut exempt = [false; 18];
+        let mut note = |s: String| {
+            if let Some(e) = explain.as_deref_mut() {
+                e.frames.push(s);
+            }
+        };
+        let wearable = |lemmas: &[Token]| {
+            self.objects_in(lemmas).iter().any(|o| {
+                o.also.contains(&Affordance::Wear)
+                    || o.category.affordances().contains(&Affordance::Wear)
+            })
+        };
+        for c in &clauses {
+            let w = &c.words;
+            let has = |set: &[&str]| {
+                w.iter()
+                    .any(|t| !t.negated && set.contains(&t.lemma.as_str()))
+            };
+            // Clothing: "put your hat on", "try the cap on", "put on the hard hat".
+            let mut worn = false;
+            for v in
+                (0..w.len()).filter(|&v| !w[v].negated && WEAR_VERBS.contains(&w[v].lemma.as_str()))
+            {
+                let Some(j) = (v + 1..w.len()).find(|&j| w[j].lemma == "on") else {
+                    continue;
+                };
+                let after = &w[j + 1..];
+                // The thing put on is clothing, or "it" / "them" (clothing named before).
+                let object = &w[v + 1..j];
+                let worn_object = wearable(object)
+                    || object
+                        .iter()
+                        .any(|t| matches!(t.lemma.as_str(), "it" | "them"));
+                if (j > v + 1 && bare_on(after) && worn_object) || (j == v + 1 && wearable(after)) {
+                    worn = true;
+                    add(Affordance::Wear, 4.0 * c.weight);
+                    factor[Affordance::Support.channel()] *= 0.2;
+                    note(format!(
+                        "\"{} X on\" (worn): wear +{:.1}, support x0.2",
+                        w[v].lemma,
+                        4.0 * c.weight
+                    ));
+                    break;
+                }
+            }
+            // Placement: "put X in Y" is contain, "put X on Y" support.
+            if let Some(v) = w
+                .iter()
+                .position(|t| !t.negated && PLACE_VERBS.contains(&t.lemma.as_str()))
+                && !worn
+            {
+                let verb = w[v].lemma.as_str();
+                let prep = (v + 2..w.len().min(v + 9)).find(|&j| {
+                    matches!(
+                        w[j].lemma.as_str(),
+                        "in" | "into" | "inside" | "on" | "onto" | "upon"
+                    )
+                });
+                // "lay down on the bed" has no object: the verb is intransitive there.
+                // "put the earbuds in" has no place: "in" is a particle there.
+                let prep = prep.filter(|&j| {
+                    w[v + 1..j]
+                        .iter()
+                        .any(|t| !PARTICLES.contains(&t.lemma.as_str()))
+                        && j + 1 < w.len()
+                });
+                if let Some(j) = prep {
+                    let object = &w[v + 1..j];
+                    let is_on = matches!(w[j].lemma.as_str(), "on" | "onto" | "upon");
+                    if object
+                        .iter()
+                        .any(|t| HAND_WORDS.contains(&t.lemma.as_str()))
+                    {
+                        add(Affordance::Grasp, 2.5 * c.weight);
+                        note(format!(
+                            "\"{verb} a hand on X\": grasp +{:.1}",
+                            2.5 * c.weight
+                        ));
+                    } else {
+                        let label = if is_on {
+                            Affordance::Support
+                        } else {
+                            Affordance::Contain
+                        };
+                        add(label, 3.0 * c.weight);
+                        exempt[label.channel()] = true;
+                        factor[Affordance::Layable.channel()] *= 0.2;
+                        factor[Affordance::Pourable.channel()] *= 0.5;
+                        note(format!(
+                            "\"{verb} X {} Y\": {label} +{:.1}, layable x0.2, pourable x0.5",
+                            w[j].lemma,
+                            3.0 * c.weight
+                        ));
+                    }
+                }
+            }
+            // "Where can I set my mug?": setting or placing without a preposition is on a
+            // surface.
+            if let Some(v) = w
+                .iter()
+                .position(|t| !t.negated && matches!(t.lemma.as_str(), "set" | "place" | "stand"))
+                && !w[v + 1..].iter().any(|t| {
+                    matches!(
+                        t.lemma.as_str(),
+                        "in" | "into" | "inside" | "on" | "onto" | "upon" | "down"
+                    )
+                })
+                && w[v + 1..]
+                    .iter()
+                    .any(|t| !t.noun || DETERMINERS.contains(&t.lemma.as_str()))
+                && !w[v].noun
+            {
+                add(Affordance::Support, 2.0 * c.weight);
+                exempt[Affordance::Support.channel()] = true;
+                note("\"set / place X\" with no preposition: support +2.0".into());
+            }
+            // Taking or bringing a thing to another room is moving it.
+            if has(&["take", "bring", "get", "wheel"]) && has(&["to", "into"]) && has(ROOMS) {
+                add(Affordance::Move, 2.5 * c.weight);
+                factor[Affordance::Contain.channel()] *= 0.5;
+                note("\"take X to <a room>\": move +2.5, contain x0.5".into());
+            }
+            // The manner of a grasp: "grip it around the body" wraps the hand around.
+            if has(GRASP_VERBS) && has(&["around"]) {
+                add(Affordance::WrapGrasp, 2.5 * c.weight);
+                factor[Affordance::Grasp.channel()] *= 0.5;
+                note("grasp verb with \"around\": wrap_grasp +2.5, grasp x0.5".into());
+            }
+            // Pressing on something that is not a key or button is pushing it.
+            if has(&["press"]) && !has(KEY_WORDS) {
+                let pushable = self.objects_in(w).iter().any(|o| {
+                    o.category.affordances().contains(&Affordance::Pushable)
+                        || o.also.contains(&Affordance::Pushable)
+                });
+                if pushable {
+                    add(Affordance::Pushable, 2.5 * c.weight);
+                    factor[Affordance::Press.channel()] *= 0.4;
+                    note("pressing on a door or furniture: pushable +2.5, press x0.4".into());
+                }
+            }
+            // A lid is lifted or taken off to open: "lift the lid", "take the top off".
+            if has(&[
+                "lift", "raise", "pop", "take", "get", "remove", "flip", "twist", "prise", "pry",
+            ]) && has(&["lid", "cap", "cover"])
+                && !has(&["head"])
+            {
+                add(Affordance::Openable, 3.0 * c.weight);
+                factor[Affordance::Lift.channel()] *= 0.4;
+                note("lifting or removing a lid: openable +3.0, lift x0.4".into());
+            }
+            // "Can this jar hold the cookies?": a thing that holds (subject before "hold")
+            // contains or supports.
+            if let Some(h) = w.iter().position(|t| t.lemma == "hold" && !t.negated) {
+                // The subject ends right before "hold", or before a modal ("can this jar hold").
+                let end = if h >= 1
+                    && matches!(
+                        w[h - 1].lemma.as_str(),
+                        "can" | "could" | "will" | "would" | "should"
+                    ) {
+                    h - 1
+                } else {
+                    h
+                };
+                let subject = self.objects_in(&w[end.saturating_sub(2)..end]);
+                let subject: Vec<ObjectName> = subject
+                    .into_iter()
+                    .filter(|o| {
+                        end >= 1
+                            && self.lemmas(o.phrase).last().map(String::as_str)
+                                == Some(w[end - 1].lemma.as_str())
+                    })
+                    .collect();
+                let holds = |a: Affordance| {
+                    subject
+                        .iter()
+                        .any(|o| o.category.affordances().contains(&a))
+                };
+                let label = if holds(Affordance::Support) {
+                    Some(Affordance::Support)
+                } else if holds(Affordance::Contain) {
+                    Some(Affordance::Contain)
+                } else {
+                    None
+                };
+                if let Some(label) = label {
+                    add(label, 2.5 * c.weight);
+                    factor[Affordance::Grasp.channel()] *= 0.4;
+                    note(format!(
+                        "\"X holds Y\" with X a {label} object: {label} +2.5, grasp x0.4"
+                    ));
+                }
+            }
+            // Driving a point into something is stabbing.
+            if has(THRUST_VERBS)
+                && has(&["into", "through"])
+                && has(&["point", "tip", "blade", "knife", "end"])
+            {
+                add(Affordance::Stab, 2.5 * c.weight);
+                note("\"drive the point into X\": stab +2.5".into());
+            }
+            // "pour X into Y" with no source named: Y receives, so Y contains.
+            if let Some(p) = w.iter().position(|t| t.lemma == "pour") {
+                let source = w.iter().any(|t| matches!(t.lemma.as_str(), "from" | "out"));
+                let target = w[p + 1..]
+                    .iter()
+                    .any(|t| matches!(t.lemma.as_str(), "into" | "in"));
+                if target && !source {
+                    add(Affordance::Contain, 3.5 * c.weight);
+                    factor[Affordance::Pourable.channel()] *= 0.4;
+                    note("\"pour X into Y\": Y receives: contain +3.5, pourable x0.4".into());
+                }
+            }
+            // A manner verb beats its result: "pull the door open", "push the drawer shut".
+            if (has(PULL_VERBS) || has(&PUSH_VERBS[..3])) && has(RESULTS) {
+                factor[Affordance::Openable.channel()] *= 0.4;
+                note("manner verb with a result (\"pull X open\"): openable x0.4".into());
+            }
+            // The manner beats the destination: "shove the bin out of the way" is pushing.
+            if has(PULL_VERBS) || has(&PUSH_VERBS[..3]) {
+                factor[Affordance::Move.channel()] *= 0.5;
+                note("push or pull verb: move x0.5".into());
+            }
+            // Pushing, hitting or holding down a key or button is pressing.
+            if has(KEY_WORDS) && (has(PUSH_VERBS) || has(&["hold", "punch", "enter"])) {
+                add(Affordance::Press, 2.0 * c.weight);
+                factor[Affordance::Pushable.channel()] *= 0.3;
+                factor[Affordance::Grasp.channel()] *= 0.5;
+                factor[Affordance::Move.channel()] *= 0.3;
+                note("pushing a key or button: press +2.0, pushable x0.3, grasp x0.5".into());
+            }
+            // "take / grab / have a seat" is sitting, not grasping.
+            if w.windows(3).any(|t| {
+                matches!(t[0].lemma.as_str(), "take" | "grab" | "have" | "get")
+                    && matches!(t[1].lemma.as_str(), "a" | "your" | "my" | "the")
+                    && t[2].lemma == "seat"
+            }) {
+                factor[Affordance::Grasp.channel()] *= 0.2;
+                note("\"take a seat\": grasp x0.2".into());
+            }
+        }
+
+        // 4. The object prior.
+        let tokens: Vec<Token> = clauses
+            .iter()
+            .flat_map(|c| c.words.iter().cloned())
+            .collect();
+        let objects = self.objects_in(&tokens);
+        let mut prior = [false; 18];
+        for o in &objects {
+            for a in o.category.affordances().iter().chain(o.also) {
+                prior[a.channel()] = true;
+            }
+        }
+        let any_prior = prior.iter().any(|p| *p);
+        // "What does the monitor say?": a display object that says or reads something.
+        if prior[Affordance::Display.channel()]
+            && tokens
+                .iter()
+                .any(|t| matches!(t.lemma.as_str(), "say" | "read" | "tell"))
+        {
+            score[Affordance::Display.channel()] += 2.0;
+            if let Some(e) = explain.as_deref_mut() {
+                e.frames
+                    .push("a display object says or reads: display +2.0".into());
+            }
+        }
+        if let Some(e) = explain {
+            e.objects = objects
+                .iter()
+                .map(|o| (o.phrase.to_string(), o.category.name().to_string()))
+                .collect();
+            e.prior = Affordance::ALL
+                .into_iter()
+                .filter(|a| prior[a.channel()])
+                .collect();
+            e.statement = statement;
+        }
+        let mut ranked: Vec<(Affordance, f32)> = Affordance::ALL
+            .into_iter()
+            .filter_map(|a| {
+                let mut s = score[a.channel()] * factor[a.channel()];
+                if any_prior && !prior[a.channel()] && !exempt[a.channel()] {
+                    s *= OFF_PRIOR;
+                }
+                (s > 0.0).then_some((a, s))
+            })
+            .collect();
+        ranked.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+
+        // 6. Unknown, 7. confidence.
+        let resolution = match ranked.first() {
+            Some(&(best, s)) if s >= UNKNOWN_BELOW => {
+                let rival = ranked.get(1).map_or(0.0, |r| r.1);
+                Resolution {
+                    text: text.to_string(),
+                    label: Some(best),
+                    confidence: self.calibration.confidence(s, rival),
+                    alternatives: ranked[1..]
+                        .iter()
+                        .map(|&(label, v)| Alternative {
+                            label,
+                            confidence: self.calibration.confidence(v, s),
+                        })
+                        .collect(),
+                }
+            }
+            _ => Resolution {
+                text: text.to_string(),
+                label: None,
+                confidence: 0.0,
+                alternatives: Vec::new(),
+            },
+        };
+        (resolution, ranked)
+    }
+
+    /// The objects named in `tokens` (not negated). "cap" is a hat only when no bottle-like
+    /// thing is named: otherwise it is the bottle's cap.
+    fn objects_in(&self, tokens: &[Token]) -> Vec<ObjectName> {
+        let lemmas: Vec<&str> = tokens
+            .iter()
+            .filter(|t| !t.negated)
+            .map(|t| t.lemma.as_str())
+            .collect();
+        let mut found: Vec<ObjectName> = self
+            .objects
+            .iter()
+            .filter(|o| {
+                lemmas
+                    .windows(o.lemmas.len())
+                    .any(|w| w.iter().zip(&o.lemmas).all(|(a, b)| a == b))
+            })
+            .map(|o| o.name)
+            .collect();
+        let vessel = found
+            .iter()
+            .any(|o| o.category.affordances().contains(&Affordance::Pourable) || o.phrase == "jar");
+        if vessel {
+            found.retain(|o| o.phrase != "cap");
+        }
+        found
+    }
+
+    /// The text cut into clauses of lemma tokens, with the normalised words.
+    fn clauses(&self, text: &str) -> (Vec<Clause>, Vec<Word>) {
+        let mut clauses = Vec::new();
+        let mut all = Vec::new();
+        for segment in text
+            .split([
+                '.', ',', ';', ':', '!', '?', '(', ')', '\u{2014}', '\u{2013}',
+            ])
+            .flat_map(|s| s.split(" - "))
+        {
+            let words = self.normaliser.words(segment);
+            let mut current = Clause {
+                words: Vec::new(),
+                weight: 1.0,
+            };
+            let mut negate = 0usize;
+            for (i, w) in words.iter().enumerate() {
+                let lemma = w.lemma.as_str();
+                if matches!(lemma, "and" | "then" | "but" | "so" | "or") {
+                    let purpose = lemma == "so"
+                        && words.get(i + 1).is_some_and(|n| {
+                            matches!(
+                                n.lemma.as_str(),
+                                "i" | "we" | "you" | "that" | "it" | "they"
+                            )
+                        });
+                    if !current.words.is_empty() {
+                        clauses.push(current);
+                    }
+                    current = Clause {
+                        words: Vec::new(),
+                        weight: if purpose { PURPOSE_WEIGHT } else { 1.0 },
+                    };
+                    negate = 0;
+                    continue;
+                }
+                // "Press against the door to open it": after an imperative, "to VERB" says
+                // why, so it counts half (not "where to", not "to the kitchen").
+                if lemma == "to"
+                    && current.weight == 1.0
+                    && current
+                        .words
+                        .first()
+                        .is_some_and(|f| self.verb_heads.contains(&f.lemma))
+                    && current
+                        .words
+                        .last()
+                        .is_some_and(|p| !QUESTION_WORDS.contains(&p.lemma.as_str()))
+                    && words.get(i + 1).is_some_and(|n| {
+                        !DETERMINERS.contains(&n.lemma.as_str())
+                            && !matches!(
+                                n.lemma.as_str(),
+                                "me" | "you" | "him" | "her" | "us" | "them" | "it"
+                            )
+                    })
+                {
+                    clauses.push(current);
+                    current = Clause {
+                        words: Vec::new(),
+                        weight: PURPOSE_WEIGHT,
+                    };
+                    negate = 0;
+                    continue;
+                }
+                let mut lemma = lemma.to_string();
+                let prev = current.words.last().map(|t| t.lemma.as_str());
+                if let Some((_, noun)) = NOUN_READINGS.iter().find(|(v, _)| *v == lemma)
+                    && prev.is_some_and(|p| DETERMINERS.contains(&p))
+                {
+                    lemma = noun.to_string();
+                }
+                let negator = matches!(lemma.as_str(), "not" | "never" | "without" | "no");
+                let noun = prev.is_some_and(|p| DETERMINERS.contains(&p));
+                let predicate = prev == Some("be");
+                current.words.push(Token {
+                    negated: negate > 0 && !negator,
+                    lemma,
+                    noun,
+                    predicate,
+                });
+                if negator {
+                    negate = 3;
+                } else {
+                    negate = negate.saturating_sub(1);
+                }
+            }
+            if !current.words.is_empty() {
+                clauses.push(current);
+            }
+            all.extend(words);
+        }
+        (clauses, all)
+    }
+}
+
+/// Whether the words after "on" leave it bare: nothing, or only the wearer ("on your head",
+/// "on for me", "on me").
+fn bare_on(after: &[Token]) -> bool {
+    let content: Vec<&str> = after
+        .iter()
+        .map(|t| t.lemma.as_str())
+        .filter(|l| {
+            !matches!(
+                *l,
+                "for"
+                    | "please"
+                    | "me"
+                    | "now"
+                    | "my"
+                    | "your"
+                    | "his"
+                    | "her"
+                    | "head"
+                    | "him"
+                    | "myself"
+                    | "yourself"
+                    | "properly"
+                    | "right"
+            )
+        })
+        .collect();
+    content.is_empty()
+}
+
+/// Whether the text describes rather than asks: no question, no request, and an early
+/// copula after a noun phrase ("The mug is blue.", "The table looks old.").
+fn is_statement(text: &str, clauses: &[Clause]) -> bool {
+    if text.contains('?') {
+        return false;
+    }
+    let Some(first) = clauses.first() else {
+        return false;
+    };
+    let w: Vec<&str> = first.words.iter().map(|t| t.lemma.as_str()).collect();
+    if w.first().is_some_and(|f| QUESTION_WORDS.contains(f)) {
+        return false;
+    }
+    let starts_with_noun_phrase = w.first().is_some_and(|f| {
+        matches!(
+            *f,
+            "the"
+                | "this"
+                | "that"
+                | "my"
+                | "your"
+                | "these"
+                | "those"
+                | "it"
+                | "its"
+                | "our"
+                | "a"
+        )
+    });
+    starts_with_noun_phrase && w.iter().take(6).any(|l| COPULAS.contains(l))
+}
+
+/// Whether the cue's lemmas appear in `words` in order, at most two other words between
+/// consecutive ones ("put things in" matches "put in"), the first one not negated. A cue
+/// that is itself a negation ("no handle") matches negated words. A verb cue does not start
+/// on a predicate in a statement ("the bottle is empty").
+///
+/// A phrasal verb (`verb` and more than one word) does not start on a noun: "the keys in my
+/// purse" is not "key in".
+fn matches_loosely(words: &[Token], cue: &[String], verb: bool, statement: bool) -> bool {
+    let Some(first) = cue.first() else {
+        return false;
+    };
+    let negative_cue = matches!(first.as_str(), "no" | "not" | "without");
+    let phrasal = verb && cue.len() > 1;
+    words
+        .iter()
+        .enumerate()
+        .filter(|(_, w)| {
+            w.lemma == *first
+                && (negative_cue || !w.negated)
+                && !(phrasal && w.noun)
+                && !(verb && statement && w.predicate)
+        })
+        .any(|(start, _)| {
+            let mut at = start;
+            cue[1..].iter().all(|c| {
+                match words[at + 1..].iter().take(3).position(|w| w.lemma == *c) {
+                    Some(k) => {
+                        at += k + 1;
+                        true
+                    }
+                    None => false,
+                }
+            })
+        })
+}
