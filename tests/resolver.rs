@@ -146,6 +146,11 @@ fn spelling_contractions_and_typos_do_not_change_the_label() {
     }
     // One letter off a real word is not a typo of a cue: "joke" is not "poke".
     assert_eq!(label("Tell me a joke."), None);
+    assert_eq!(
+        label("Where should I touch the laptop to press it?"),
+        Some(Press)
+    );
+    assert_eq!(label("Place the plate on the stove."), Some(Support));
     assert_eq!(label("I want to watch a movie."), Some(Display));
 }
 
@@ -241,7 +246,7 @@ fn explain_shows_cues_frames_scores_and_confidence() {
         "cue: pourable",
         "frame: \"pour X into Y\"",
         "object: \"bowl\" -> bowl",
-        "prior: contain",
+        "prior: grasp, contain",
         "scores: contain",
         "label: contain  confidence: 0.",
     ] {

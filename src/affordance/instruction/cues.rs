@@ -67,6 +67,8 @@ pub const CUES: &[Cue] = &[
     (Contain, "get rid of", 3.0, Verb),
     (Contain, "drink", 1.8, Verb),
     (Contain, "content", 2.5, Noun),
+    (Contain, "room in", 2.0, Noun),
+    (Contain, "room for", 2.0, Noun),
     (Contain, "trash", 1.5, Noun),
     (Contain, "garbage", 1.5, Noun),
     (Contain, "recycling", 1.5, Noun),

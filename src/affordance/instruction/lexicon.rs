@@ -147,8 +147,25 @@ pub const OBJECTS: &[ObjectName] = &[
     o("vase", C::Vase, VESSEL),
 ];
 
-/// Words for one's own hand: "put my hand on the mug" is a grasp, not a placement.
-pub const HAND_WORDS: &[&str] = &["hand", "finger", "palm", "thumb", "fist"];
+/// One's own body parts, and what putting them on or in a thing does: "put my hand on the
+/// mug" is a grasp, "my ears on the headphones" listening, not a placement.
+pub const BODY_PARTS: &[(&str, Affordance)] = &[
+    ("hand", Grasp),
+    ("finger", Grasp),
+    ("palm", Grasp),
+    ("thumb", Grasp),
+    ("fist", Grasp),
+    ("ear", Listen),
+    ("head", Layable),
+    ("bottom", Sittable),
+    ("bum", Sittable),
+    ("butt", Sittable),
+    ("foot", Support),
+];
+
+/// Pointed things besides the knife and scissors categories: put into something, they
+/// stab it.
+pub const POINTED: &[&str] = &["fork", "skewer", "needle", "pin", "nail", "spike"];
 
 /// Words naming a key or button: pushing one is pressing.
 pub const KEY_WORDS: &[&str] = &[

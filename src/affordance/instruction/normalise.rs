@@ -144,6 +144,32 @@ const IRREGULAR: &[(&str, &str)] = &[
     ("scissors", "scissors"),
     ("shears", "scissors"),
     ("news", "news"),
+    // Words that only look inflected.
+    ("something", "something"),
+    ("anything", "anything"),
+    ("nothing", "nothing"),
+    ("everything", "everything"),
+    ("thing", "thing"),
+    ("things", "thing"),
+    ("morning", "morning"),
+    ("evening", "evening"),
+    ("ceiling", "ceiling"),
+    ("string", "string"),
+    ("spring", "spring"),
+    ("ring", "ring"),
+    ("wing", "wing"),
+    ("building", "building"),
+    ("clothing", "clothing"),
+    ("bedding", "bedding"),
+    ("pudding", "pudding"),
+    ("railing", "railing"),
+    ("icing", "icing"),
+    ("filling", "filling"),
+    ("shed", "shed"),
+    ("speed", "speed"),
+    ("seed", "seed"),
+    ("feed", "feed"),
+    ("hundred", "hundred"),
 ];
 
 /// Words that are English but not the resolver's vocabulary, so the typo tolerance leaves
@@ -577,35 +603,27 @@ impl Normaliser {
         {
             return None;
         }
-        let mut best: Option<&String> = None;
+        // A typo almost never changes the first letter ("touch" is not a typo of "couch"),
+        // so candidates share it; among several, the first in alphabetical order, so the
+        // choice is deterministic.
+        let first = word.chars().next();
         for len in n.saturating_sub(1)..=n + 1 {
             let Some(words) = self.vocabulary.get(&len) else {
                 continue;
             };
-            for candidate in words {
+            for candidate in words.iter().filter(|c| c.chars().next() == first) {
                 let allowed = match n {
                     3 => len == 4 && undoubled(candidate, word),
                     4 => short_edit(word, candidate),
                     _ => one_edit(word, candidate),
                 };
-                // Prefer a candidate with the same first letter: people rarely mistype it.
                 if allowed {
-                    let better = match best {
-                        None => true,
-                        Some(b) => same_start(word, candidate) && !same_start(word, b),
-                    };
-                    if better {
-                        best = Some(candidate);
-                    }
+                    return Some(candidate.clone());
                 }
             }
         }
-        best.cloned()
+        None
     }
-}
-
-fn same_start(a: &str, b: &str) -> bool {
-    a.chars().next() == b.chars().next()
 }
 
 /// Lower-cased words of `text`, contractions expanded and British spellings unified.

@@ -24,7 +24,7 @@ use serde::Serialize;
 
 use super::cues::{CUES, CueKind};
 use super::eval::read_labelled;
-use super::lexicon::{HAND_WORDS, KEY_WORDS, OBJECTS, ObjectName};
+use super::lexicon::{BODY_PARTS, KEY_WORDS, OBJECTS, ObjectName, POINTED};
 use super::normalise::{Normaliser, Word};
 use crate::asset::label::Affordance;
 
@@ -53,9 +53,9 @@ pub struct Calibration {
 /// The calibration of the built-in resolver. Fit on tests/data/instructions/tuning.tsv only
 /// (`graspbed resolve --fit-calibration tests/data/instructions/tuning.tsv`), 2026-12-23.
 pub const CALIBRATION: Calibration = Calibration {
-    bias: 0.8140,
-    log_score: 1.9391,
-    margin: 1.4050,
+    bias: 0.6458,
+    log_score: 2.1900,
+    margin: 1.1353,
 };
 
 impl Calibration {
@@ -232,6 +232,30 @@ const PLACE_VERBS: &[&str] = &[
 const WEAR_VERBS: &[&str] = &["put", "slip", "pull", "try", "get", "pop", "have"];
 const GRASP_VERBS: &[&str] = &[
     "grasp", "grab", "grip", "hold", "take", "clutch", "pick", "carry",
+];
+/// Placement verbs that name the kind of place even without a preposition.
+const BARE_PLACEMENTS: &[(&[&str], Affordance, f32)] = &[
+    (&["set", "place", "stand"], Affordance::Support, 2.0),
+    (&["put"], Affordance::Contain, 1.6),
+];
+/// Words that, after a placement verb, make it not bare: a preposition or a particle another
+/// cue reads ("put down", "put back", "put away", "put on").
+const BARE_ENDS: &[&str] = &[
+    "in",
+    "into",
+    "inside",
+    "on",
+    "onto",
+    "upon",
+    "down",
+    "back",
+    "away",
+    "up",
+    "off",
+    "out",
+    "somewhere",
+    "there",
+    "here",
 ];
 /// Rooms and places a thing is taken to.
 const ROOMS: &[&str] = &[
@@ -528,23 +552,43 @@ impl Resolver {
                     )
                 });
                 // "lay down on the bed" has no object: the verb is intransitive there.
-                // "put the earbuds in" has no place: "in" is a particle there.
+                // "put the earbuds in" has no place: "in" is a particle there, unless the
+                // place is asked for before the verb ("something to put my water in").
+                let stranded = w[..v].iter().any(|t| {
+                    matches!(
+                        t.lemma.as_str(),
+                        "what" | "which" | "something" | "anything" | "somewhere" | "where"
+                    )
+                });
                 let prep = prep.filter(|&j| {
                     w[v + 1..j]
                         .iter()
                         .any(|t| !PARTICLES.contains(&t.lemma.as_str()))
-                        && j + 1 < w.len()
+                        && (j + 1 < w.len() || stranded)
+                });
+                // A blade or point put into something is stabbing it (the thrust frame).
+                let prep = prep.filter(|&j| {
+                    !self
+                        .objects_in(&w[v + 1..j])
+                        .iter()
+                        .any(|o| o.category.affordances().contains(&Affordance::Stab))
+                        && !w[v + 1..j]
+                            .iter()
+                            .any(|t| POINTED.contains(&t.lemma.as_str()))
                 });
                 if let Some(j) = prep {
                     let object = &w[v + 1..j];
                     let is_on = matches!(w[j].lemma.as_str(), "on" | "onto" | "upon");
-                    if object
+                    if let Some((part, label)) = object
                         .iter()
-                        .any(|t| HAND_WORDS.contains(&t.lemma.as_str()))
+                        .find_map(|t| BODY_PARTS.iter().find(|(p, _)| *p == t.lemma))
                     {
-                        add(Affordance::Grasp, 2.5 * c.weight);
+                        add(*label, 2.5 * c.weight);
+                        exempt[label.channel()] = true;
+                        factor[Affordance::Support.channel()] *= 0.3;
+                        factor[Affordance::Contain.channel()] *= 0.3;
                         note(format!(
-                            "\"{verb} a hand on X\": grasp +{:.1}",
+                            "\"{verb} my {part} on X\": {label} +{:.1}, support and contain x0.3",
                             2.5 * c.weight
                         ));
                     } else {
@@ -565,25 +609,25 @@ impl Resolver {
                     }
                 }
             }
-            // "Where can I set my mug?": setting or placing without a preposition is on a
-            // surface.
-            if let Some(v) = w
-                .iter()
-                .position(|t| !t.negated && matches!(t.lemma.as_str(), "set" | "place" | "stand"))
-                && !w[v + 1..].iter().any(|t| {
-                    matches!(
-                        t.lemma.as_str(),
-                        "in" | "into" | "inside" | "on" | "onto" | "upon" | "down"
-                    )
-                })
-                && w[v + 1..]
+            // "Where can I set my mug?", "somewhere to put my shopping": a placement with no
+            // preposition still names the kind of place: a surface to set or stand a thing on,
+            // somewhere to put it away in.
+            for (verbs, label, weight) in BARE_PLACEMENTS {
+                let Some(v) = w
                     .iter()
-                    .any(|t| !t.noun || DETERMINERS.contains(&t.lemma.as_str()))
-                && !w[v].noun
-            {
-                add(Affordance::Support, 2.0 * c.weight);
-                exempt[Affordance::Support.channel()] = true;
-                note("\"set / place X\" with no preposition: support +2.0".into());
+                    .position(|t| !t.negated && !t.noun && verbs.contains(&t.lemma.as_str()))
+                else {
+                    continue;
+                };
+                let rest = &w[v + 1..];
+                if !rest.is_empty() && !rest.iter().any(|t| BARE_ENDS.contains(&t.lemma.as_str())) {
+                    add(*label, weight * c.weight);
+                    exempt[label.channel()] = true;
+                    note(format!(
+                        "\"{} X\" with no preposition: {label} +{weight:.1}",
+                        w[v].lemma
+                    ));
+                }
             }
             // Taking or bringing a thing to another room is moving it.
             if has(&["take", "bring", "get", "wheel"]) && has(&["to", "into"]) && has(ROOMS) {
@@ -687,7 +731,7 @@ impl Resolver {
                 note("manner verb with a result (\"pull X open\"): openable x0.4".into());
             }
             // The manner beats the destination: "shove the bin out of the way" is pushing.
-            if has(PULL_VERBS) || has(&PUSH_VERBS[..3]) {
+            if (has(PULL_VERBS) || has(&PUSH_VERBS[..3])) && !has(&["move"]) {
                 factor[Affordance::Move.channel()] *= 0.5;
                 note("push or pull verb: move x0.5".into());
             }
