@@ -3,7 +3,7 @@
 //!
 //! Add a cue here when it is a way of *saying* an action in general ("snip" is a way of
 //! cutting), never because one sentence of the tuning set needs it. Phrases are matched on
-//! lemmas, in order, at most two words apart, inside one clause; see [`super::resolver`].
+//! lemmas, in order, at most three words apart, inside one clause; see [`super::resolver`].
 
 use crate::asset::label::Affordance;
 
@@ -138,6 +138,7 @@ pub const CUES: &[Cue] = &[
     (Sittable, "grab a seat", 4.0, Verb),
     (Sittable, "rest my leg", 2.0, Verb),
     (Sittable, "park myself", 3.0, Verb),
+    (Sittable, "take a pew", 4.0, Verb),
     (Sittable, "cushion", 1.5, Noun),
     // support: something is put or stands on it.
     (Support, "support", 3.0, Verb),
@@ -168,6 +169,9 @@ pub const CUES: &[Cue] = &[
     (WrapGrasp, "middle", 2.0, Noun),
     (WrapGrasp, "body", 1.5, Noun),
     (WrapGrasp, "whole hand", 3.0, Noun),
+    (WrapGrasp, "entire hand", 3.0, Noun),
+    (WrapGrasp, "full hand", 3.0, Noun),
+    (WrapGrasp, "fist", 2.0, Noun),
     (WrapGrasp, "both hand", 2.0, Noun),
     (WrapGrasp, "both palm", 2.5, Noun),
     (WrapGrasp, "palm", 1.5, Noun),

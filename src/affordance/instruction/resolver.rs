@@ -53,9 +53,9 @@ pub struct Calibration {
 /// The calibration of the built-in resolver. Fit on tests/data/instructions/tuning.tsv only
 /// (`graspbed resolve --fit-calibration tests/data/instructions/tuning.tsv`), 2026-12-23.
 pub const CALIBRATION: Calibration = Calibration {
-    bias: 0.6458,
-    log_score: 2.1900,
-    margin: 1.1353,
+    bias: 0.6459,
+    log_score: 2.1893,
+    margin: 1.1345,
 };
 
 impl Calibration {
@@ -591,6 +591,11 @@ impl Resolver {
                             "\"{verb} my {part} on X\": {label} +{:.1}, support and contain x0.3",
                             2.5 * c.weight
                         ));
+                    } else if !is_on && w[j + 1..].iter().any(|t| ROOMS.contains(&t.lemma.as_str()))
+                    {
+                        add(Affordance::Move, 3.0 * c.weight);
+                        factor[Affordance::Contain.channel()] *= 0.3;
+                        note(format!("\"{verb} X in <a room>\": move +3.0, contain x0.3"));
                     } else {
                         let label = if is_on {
                             Affordance::Support
@@ -1012,8 +1017,8 @@ fn is_statement(text: &str, clauses: &[Clause]) -> bool {
     starts_with_noun_phrase && w.iter().take(6).any(|l| COPULAS.contains(l))
 }
 
-/// Whether the cue's lemmas appear in `words` in order, at most two other words between
-/// consecutive ones ("put things in" matches "put in"), the first one not negated. A cue
+/// Whether the cue's lemmas appear in `words` in order, at most three other words between
+/// consecutive ones ("put the shopping bags down" matches "put down"), the first one not negated. A cue
 /// that is itself a negation ("no handle") matches negated words. A verb cue does not start
 /// on a predicate in a statement ("the bottle is empty").
 ///
@@ -1037,7 +1042,7 @@ fn matches_loosely(words: &[Token], cue: &[String], verb: bool, statement: bool)
         .any(|(start, _)| {
             let mut at = start;
             cue[1..].iter().all(|c| {
-                match words[at + 1..].iter().take(3).position(|w| w.lemma == *c) {
+                match words[at + 1..].iter().take(4).position(|w| w.lemma == *c) {
                     Some(k) => {
                         at += k + 1;
                         true
