@@ -139,6 +139,7 @@ pub const CUES: &[Cue] = &[
     (Sittable, "rest my leg", 2.0, Verb),
     (Sittable, "park myself", 3.0, Verb),
     (Sittable, "take a pew", 4.0, Verb),
+    (Sittable, "weight off my feet", 4.0, Noun),
     (Sittable, "cushion", 1.5, Noun),
     // support: something is put or stands on it.
     (Support, "support", 3.0, Verb),
@@ -170,6 +171,8 @@ pub const CUES: &[Cue] = &[
     (WrapGrasp, "body", 1.5, Noun),
     (WrapGrasp, "whole hand", 3.0, Noun),
     (WrapGrasp, "entire hand", 3.0, Noun),
+    (WrapGrasp, "whole palm", 3.0, Noun),
+    (WrapGrasp, "entire palm", 3.0, Noun),
     (WrapGrasp, "full hand", 3.0, Noun),
     (WrapGrasp, "fist", 2.0, Noun),
     (WrapGrasp, "both hand", 2.0, Noun),

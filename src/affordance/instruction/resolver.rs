@@ -257,6 +257,8 @@ const BARE_ENDS: &[&str] = &[
     "there",
     "here",
 ];
+/// Words that open a self-correction.
+const CORRECTIONS: &[&str] = &["no", "actually", "sorry", "rather", "wait", "instead"];
 /// Rooms and places a thing is taken to.
 const ROOMS: &[&str] = &[
     "kitchen",
@@ -490,6 +492,7 @@ impl Resolver {
         }
 
         // 3. Frames.
+        // Damping factors; a frame in a clause that counts less damps less.
         let mut factor = [1.0f32; 18];
         // Labels a frame gave to an unnamed or other object ("where can I set my mug": the
         // surface, not the mug): the named objects' prior does not apply to them.
@@ -529,7 +532,7 @@ impl Resolver {
                 if (j > v + 1 && bare_on(after) && worn_object) || (j == v + 1 && wearable(after)) {
                     worn = true;
                     add(Affordance::Wear, 4.0 * c.weight);
-                    factor[Affordance::Support.channel()] *= 0.2;
+                    factor[Affordance::Support.channel()] *= 1.0 - (1.0 - 0.2) * c.weight;
                     note(format!(
                         "\"{} X on\" (worn): wear +{:.1}, support x0.2",
                         w[v].lemma,
@@ -585,8 +588,8 @@ impl Resolver {
                     {
                         add(*label, 2.5 * c.weight);
                         exempt[label.channel()] = true;
-                        factor[Affordance::Support.channel()] *= 0.3;
-                        factor[Affordance::Contain.channel()] *= 0.3;
+                        factor[Affordance::Support.channel()] *= 1.0 - (1.0 - 0.3) * c.weight;
+                        factor[Affordance::Contain.channel()] *= 1.0 - (1.0 - 0.3) * c.weight;
                         note(format!(
                             "\"{verb} my {part} on X\": {label} +{:.1}, support and contain x0.3",
                             2.5 * c.weight
@@ -594,7 +597,7 @@ impl Resolver {
                     } else if !is_on && w[j + 1..].iter().any(|t| ROOMS.contains(&t.lemma.as_str()))
                     {
                         add(Affordance::Move, 3.0 * c.weight);
-                        factor[Affordance::Contain.channel()] *= 0.3;
+                        factor[Affordance::Contain.channel()] *= 1.0 - (1.0 - 0.3) * c.weight;
                         note(format!("\"{verb} X in <a room>\": move +3.0, contain x0.3"));
                     } else {
                         let label = if is_on {
@@ -604,8 +607,8 @@ impl Resolver {
                         };
                         add(label, 3.0 * c.weight);
                         exempt[label.channel()] = true;
-                        factor[Affordance::Layable.channel()] *= 0.2;
-                        factor[Affordance::Pourable.channel()] *= 0.5;
+                        factor[Affordance::Layable.channel()] *= 1.0 - (1.0 - 0.2) * c.weight;
+                        factor[Affordance::Pourable.channel()] *= 1.0 - (1.0 - 0.5) * c.weight;
                         note(format!(
                             "\"{verb} X {} Y\": {label} +{:.1}, layable x0.2, pourable x0.5",
                             w[j].lemma,
@@ -637,13 +640,13 @@ impl Resolver {
             // Taking or bringing a thing to another room is moving it.
             if has(&["take", "bring", "get", "wheel"]) && has(&["to", "into"]) && has(ROOMS) {
                 add(Affordance::Move, 2.5 * c.weight);
-                factor[Affordance::Contain.channel()] *= 0.5;
+                factor[Affordance::Contain.channel()] *= 1.0 - (1.0 - 0.5) * c.weight;
                 note("\"take X to <a room>\": move +2.5, contain x0.5".into());
             }
             // The manner of a grasp: "grip it around the body" wraps the hand around.
             if has(GRASP_VERBS) && has(&["around"]) {
                 add(Affordance::WrapGrasp, 2.5 * c.weight);
-                factor[Affordance::Grasp.channel()] *= 0.5;
+                factor[Affordance::Grasp.channel()] *= 1.0 - (1.0 - 0.5) * c.weight;
                 note("grasp verb with \"around\": wrap_grasp +2.5, grasp x0.5".into());
             }
             // Pressing on something that is not a key or button is pushing it.
@@ -654,7 +657,7 @@ impl Resolver {
                 });
                 if pushable {
                     add(Affordance::Pushable, 2.5 * c.weight);
-                    factor[Affordance::Press.channel()] *= 0.4;
+                    factor[Affordance::Press.channel()] *= 1.0 - (1.0 - 0.4) * c.weight;
                     note("pressing on a door or furniture: pushable +2.5, press x0.4".into());
                 }
             }
@@ -665,7 +668,7 @@ impl Resolver {
                 && !has(&["head"])
             {
                 add(Affordance::Openable, 3.0 * c.weight);
-                factor[Affordance::Lift.channel()] *= 0.4;
+                factor[Affordance::Lift.channel()] *= 1.0 - (1.0 - 0.4) * c.weight;
                 note("lifting or removing a lid: openable +3.0, lift x0.4".into());
             }
             // "Can this jar hold the cookies?": a thing that holds (subject before "hold")
@@ -704,7 +707,7 @@ impl Resolver {
                 };
                 if let Some(label) = label {
                     add(label, 2.5 * c.weight);
-                    factor[Affordance::Grasp.channel()] *= 0.4;
+                    factor[Affordance::Grasp.channel()] *= 1.0 - (1.0 - 0.4) * c.weight;
                     note(format!(
                         "\"X holds Y\" with X a {label} object: {label} +2.5, grasp x0.4"
                     ));
@@ -726,26 +729,26 @@ impl Resolver {
                     .any(|t| matches!(t.lemma.as_str(), "into" | "in"));
                 if target && !source {
                     add(Affordance::Contain, 3.5 * c.weight);
-                    factor[Affordance::Pourable.channel()] *= 0.4;
+                    factor[Affordance::Pourable.channel()] *= 1.0 - (1.0 - 0.4) * c.weight;
                     note("\"pour X into Y\": Y receives: contain +3.5, pourable x0.4".into());
                 }
             }
             // A manner verb beats its result: "pull the door open", "push the drawer shut".
             if (has(PULL_VERBS) || has(&PUSH_VERBS[..3])) && has(RESULTS) {
-                factor[Affordance::Openable.channel()] *= 0.4;
+                factor[Affordance::Openable.channel()] *= 1.0 - (1.0 - 0.4) * c.weight;
                 note("manner verb with a result (\"pull X open\"): openable x0.4".into());
             }
             // The manner beats the destination: "shove the bin out of the way" is pushing.
             if (has(PULL_VERBS) || has(&PUSH_VERBS[..3])) && !has(&["move"]) {
-                factor[Affordance::Move.channel()] *= 0.5;
+                factor[Affordance::Move.channel()] *= 1.0 - (1.0 - 0.5) * c.weight;
                 note("push or pull verb: move x0.5".into());
             }
             // Pushing, hitting or holding down a key or button is pressing.
             if has(KEY_WORDS) && (has(PUSH_VERBS) || has(&["hold", "punch", "enter"])) {
                 add(Affordance::Press, 2.0 * c.weight);
-                factor[Affordance::Pushable.channel()] *= 0.3;
-                factor[Affordance::Grasp.channel()] *= 0.5;
-                factor[Affordance::Move.channel()] *= 0.3;
+                factor[Affordance::Pushable.channel()] *= 1.0 - (1.0 - 0.3) * c.weight;
+                factor[Affordance::Grasp.channel()] *= 1.0 - (1.0 - 0.5) * c.weight;
+                factor[Affordance::Move.channel()] *= 1.0 - (1.0 - 0.3) * c.weight;
                 note("pushing a key or button: press +2.0, pushable x0.3, grasp x0.5".into());
             }
             // "take / grab / have a seat" is sitting, not grasping.
@@ -754,7 +757,7 @@ impl Resolver {
                     && matches!(t[1].lemma.as_str(), "a" | "your" | "my" | "the")
                     && t[2].lemma == "seat"
             }) {
-                factor[Affordance::Grasp.channel()] *= 0.2;
+                factor[Affordance::Grasp.channel()] *= 1.0 - (1.0 - 0.2) * c.weight;
                 note("\"take a seat\": grasp x0.2".into());
             }
         }
@@ -863,7 +866,7 @@ impl Resolver {
 
     /// The text cut into clauses of lemma tokens, with the normalised words.
     fn clauses(&self, text: &str) -> (Vec<Clause>, Vec<Word>) {
-        let mut clauses = Vec::new();
+        let mut clauses: Vec<Clause> = Vec::new();
         let mut all = Vec::new();
         for segment in text
             .split([
@@ -872,6 +875,16 @@ impl Resolver {
             .flat_map(|s| s.split(" - "))
         {
             let words = self.normaliser.words(segment);
+            // A self-correction ("lift the lid... no, lift the whole laptop"): what was said
+            // before it counts less.
+            if words
+                .first()
+                .is_some_and(|w| CORRECTIONS.contains(&w.lemma.as_str()))
+            {
+                for c in &mut clauses {
+                    c.weight *= 0.3;
+                }
+            }
             let mut current = Clause {
                 words: Vec::new(),
                 weight: 1.0,
