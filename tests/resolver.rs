@@ -64,14 +64,16 @@ fn instructions(file: &str) -> std::path::PathBuf {
 }
 
 /// The held-apart part's floors. Measured once, at the end of the issue-18 work, on
-/// 2026-12-23 with `cargo test --release --test resolver -- --nocapture` (the same numbers as
-/// `graspbed resolve --eval tests/data/instructions/heldout.tsv`): see docs/affordance.md.
-/// Each floor is the measured value minus 2 points, so that a harmless change of weights
-/// does not fail the test but a regression does.
-const HELDOUT_TOP1_FLOOR: f64 = 0.0;
-const HELDOUT_UNKNOWN_FLOOR: f64 = 0.0;
-/// The expected calibration error measured on the held-apart part, plus 0.02.
-const HELDOUT_ECE_BOUND: f64 = 1.0;
+/// 2026-12-23 at commit 050bf82 with `cargo test --release --test resolver held_apart --
+/// --nocapture`: top-1 88.2 % (157/178), non-instructions unknown 95.5 % (21/22), expected
+/// calibration error 0.022 (docs/affordance.md has the tables). Each floor is the measured
+/// value minus 2 points, so that a harmless change of weights does not fail the test but a
+/// regression does. Raising them needs a fresh held-apart part, not this one (its lines
+/// were never looked at; tuning on them would end its use as a measure).
+const HELDOUT_TOP1_FLOOR: f64 = 0.862;
+const HELDOUT_UNKNOWN_FLOOR: f64 = 0.935;
+/// The expected calibration error measured on the held-apart part (0.022), plus 0.02.
+const HELDOUT_ECE_BOUND: f64 = 0.042;
 
 // The only reader of heldout.tsv. It prints the summary and the per-label table, never the
 // wrong lines: looking at them would make the part a tuning set.
