@@ -310,7 +310,7 @@ pub struct ResolveBench {
     pub texts: usize,
     /// Passes over them.
     pub passes: usize,
-    /// Building the default resolver (compiling its tables), ms.
+    /// Building the first default resolver (compiling its tables, once per process), ms.
     pub build_ms: f64,
     /// Mean time per instruction over all passes, microseconds.
     pub mean_us: f64,

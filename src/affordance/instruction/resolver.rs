@@ -16,9 +16,10 @@
 //! 7. the confidence is a logistic function of the winner's score and its margin, fit on the
 //!    tuning part of the evaluation set (`graspbed resolve --fit-calibration FILE`).
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
 use std::path::Path;
+use std::sync::{Arc, OnceLock};
 
 use serde::Serialize;
 
@@ -110,17 +111,29 @@ struct CompiledObject {
 /// Resolves free text to affordance labels. A pure function of the text: the same text
 /// always gives the same resolution. Build one and reuse it (building compiles the tables).
 #[derive(Clone, Debug)]
+///
+/// The compiled tables are shared (`Arc`): the built-in resolver is compiled once per
+/// process, so `Resolver::new()` costs a few reference counts and callers may build one per
+/// call without measuring it.
 pub struct Resolver {
-    normaliser: Normaliser,
-    cues: Vec<CompiledCue>,
-    objects: Vec<CompiledObject>,
+    normaliser: Arc<Normaliser>,
+    cues: Arc<Vec<CompiledCue>>,
+    objects: Arc<Vec<CompiledObject>>,
     /// First lemmas of the verb cues: a clause starting with one is an imperative.
-    verb_heads: std::collections::BTreeSet<String>,
+    verb_heads: Arc<BTreeSet<String>>,
     calibration: Calibration,
 }
 
 impl Default for Resolver {
     fn default() -> Self {
+        static BUILT_IN: OnceLock<Resolver> = OnceLock::new();
+        BUILT_IN.get_or_init(Resolver::built_in).clone()
+    }
+}
+
+impl Resolver {
+    /// Compiles the built-in tables (once per process, through [`Default`]).
+    fn built_in() -> Self {
         let mut phrases: Vec<(Affordance, String, f32, CueKind)> = CUES
             .iter()
             .map(|(l, p, w, k)| (*l, p.to_string(), *w, *k))
@@ -330,28 +343,31 @@ impl Resolver {
             .collect();
         let normaliser = Normaliser::new(vocabulary);
         let mut r = Resolver {
-            normaliser,
-            cues: Vec::new(),
-            objects: Vec::new(),
-            verb_heads: Default::default(),
+            normaliser: Arc::new(normaliser),
+            cues: Arc::default(),
+            objects: Arc::default(),
+            verb_heads: Arc::default(),
             calibration: CALIBRATION,
         };
         for (label, phrase, weight, kind) in phrases {
             r.add_cue(label, &phrase, weight, kind);
         }
-        r.verb_heads = r
-            .cues
-            .iter()
-            .filter(|c| c.kind == CueKind::Verb)
-            .map(|c| c.lemmas[0].clone())
-            .collect();
-        r.objects = OBJECTS
-            .iter()
-            .map(|o| CompiledObject {
-                lemmas: r.lemmas(o.phrase),
-                name: *o,
-            })
-            .collect();
+        r.verb_heads = Arc::new(
+            r.cues
+                .iter()
+                .filter(|c| c.kind == CueKind::Verb)
+                .map(|c| c.lemmas[0].clone())
+                .collect(),
+        );
+        r.objects = Arc::new(
+            OBJECTS
+                .iter()
+                .map(|o| CompiledObject {
+                    lemmas: r.lemmas(o.phrase),
+                    name: *o,
+                })
+                .collect(),
+        );
         r
     }
 
@@ -366,8 +382,9 @@ impl Resolver {
     /// Adds a cue; the same words for the same label count once, with the larger weight.
     fn add_cue(&mut self, label: Affordance, phrase: &str, weight: f32, kind: CueKind) {
         let lemmas = self.lemmas(phrase);
-        if let Some(c) = self
-            .cues
+        // Copy on write: a resolver with extra phrasings gets its own cue table.
+        let cues = Arc::make_mut(&mut self.cues);
+        if let Some(c) = cues
             .iter_mut()
             .find(|c| c.label == label && c.lemmas == lemmas)
         {
@@ -376,7 +393,7 @@ impl Resolver {
                 c.kind = kind;
             }
         } else if !lemmas.is_empty() {
-            self.cues.push(CompiledCue {
+            cues.push(CompiledCue {
                 label,
                 phrase: phrase.to_string(),
                 lemmas,
@@ -475,7 +492,7 @@ impl Resolver {
         let mut add = |label: Affordance, w: f32| score[label.channel()] += w;
 
         // 2. Cues.
-        for cue in &self.cues {
+        for cue in self.cues.iter() {
             if statement && cue.kind == CueKind::Noun {
                 continue;
             }
