@@ -7,7 +7,7 @@
 //! tuning part only; never fit on the part that measures.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::Serialize;
 
@@ -18,10 +18,10 @@ use crate::asset::label::Affordance;
 #[derive(Debug, thiserror::Error)]
 pub enum InstructionFileError {
     /// The file could not be read.
-    #[error("{path}: {source}")]
+    #[error("cannot read {path}")]
     Io {
-        /// The file.
-        path: PathBuf,
+        /// The file (a `Display` of it: the error names it).
+        path: String,
         /// Why.
         source: std::io::Error,
     },
@@ -29,7 +29,7 @@ pub enum InstructionFileError {
     #[error("{path}:{line}: {message}")]
     Format {
         /// The file.
-        path: PathBuf,
+        path: String,
         /// The line number (1-based).
         line: usize,
         /// What is wrong.
@@ -51,7 +51,7 @@ pub struct LabelledLine {
 /// Reads `label<TAB>text` lines; `#` lines and blank lines are skipped; `unknown` is `None`.
 pub fn read_labelled(path: &Path) -> Result<Vec<LabelledLine>, InstructionFileError> {
     let text = std::fs::read_to_string(path).map_err(|source| InstructionFileError::Io {
-        path: path.to_path_buf(),
+        path: path.display().to_string(),
         source,
     })?;
     parse_labelled(&text, path)
@@ -66,7 +66,7 @@ pub fn parse_labelled(text: &str, path: &Path) -> Result<Vec<LabelledLine>, Inst
             continue;
         }
         let err = |message: String| InstructionFileError::Format {
-            path: path.to_path_buf(),
+            path: path.display().to_string(),
             line: n + 1,
             message,
         };

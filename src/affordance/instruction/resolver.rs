@@ -24,7 +24,7 @@ use std::sync::{Arc, OnceLock};
 use serde::Serialize;
 
 use super::cues::{CUES, CueKind};
-use super::eval::read_labelled;
+use super::eval::{InstructionFileError, read_labelled};
 use super::lexicon::{BODY_PARTS, KEY_WORDS, OBJECTS, ObjectName, POINTED};
 use super::normalise::{Normaliser, Word};
 use crate::asset::label::Affordance;
@@ -413,7 +413,11 @@ impl Resolver {
     /// are comments); each phrase becomes a verb cue of its label, weight 3. The vocabulary
     /// of the typo tolerance stays the built-in one.
     pub fn with_phrasings_file(mut self, path: &Path) -> Result<Self, String> {
-        let lines = read_labelled(path).map_err(|e| e.to_string())?;
+        // The signature's `String` error predates the typed one: keep the cause in the text.
+        let lines = read_labelled(path).map_err(|e| match &e {
+            InstructionFileError::Io { source, .. } => format!("{e}: {source}"),
+            InstructionFileError::Format { .. } => e.to_string(),
+        })?;
         for line in lines {
             let label = line.label.ok_or_else(|| {
                 format!(
