@@ -12,65 +12,34 @@ use crate::affordance::model::resolved_label;
 use crate::asset::ObjectAsset;
 use crate::asset::label::{Affordance, Category};
 
-/// Words that name a category besides its own name (`trash can`), matched as whole words
-/// after lower-casing; a longer phrase wins over a shorter one inside it.
-const SYNONYMS: &[(Category, &[&str])] = &[
-    (Category::Mug, &["cup", "coffee cup", "tea cup", "teacup"]),
-    (Category::Bottle, &["flask", "water bottle"]),
-    (Category::Bowl, &["dish", "basin"]),
-    (
-        Category::TrashCan,
-        &[
-            "bin",
-            "trash bin",
-            "dustbin",
-            "garbage can",
-            "wastebasket",
-            "waste bin",
-        ],
-    ),
-    (Category::Vase, &["urn", "flower pot"]),
-    (Category::Knife, &["blade", "kitchen knife"]),
-    (Category::Scissors, &["shears", "pair of scissors"]),
-    (
-        Category::Earphone,
-        &["earphones", "headphones", "headphone"],
-    ),
-    (Category::Faucet, &["tap"]),
-    (Category::Hat, &["cap"]),
-    (Category::Bag, &["handbag", "purse", "tote"]),
-];
-
-/// The category `instruction` names: the longest name or synonym found in it as whole
-/// words, `None` when it names none.
+/// The category `instruction` names: the longest of the categories' own names (`trash
+/// can`) and the resolver's object lexicon (`cup`, `bin`, `rucksack`: one table for the
+/// whole of graspbed, `affordance::instruction::lexicon`) found in it as whole words, each
+/// word also read as its lemma (`mugs`, `headphones`); `None` when it names none.
 pub fn category_in(instruction: &str) -> Option<Category> {
-    let words: Vec<String> = instruction
+    use crate::affordance::instruction::lexicon::OBJECTS;
+    use crate::affordance::instruction::normalise::lemma;
+    let words: Vec<(String, String)> = instruction
         .to_lowercase()
         .split(|c: char| !c.is_alphanumeric())
         .filter(|w| !w.is_empty())
-        .map(str::to_string)
+        .map(|w| (w.to_string(), lemma(w)))
         .collect();
     let found = |phrase: &str| {
         let p: Vec<&str> = phrase.split_whitespace().collect();
         words
             .windows(p.len())
-            .any(|w| w.iter().zip(&p).all(|(a, b)| a == b))
+            .any(|w| w.iter().zip(&p).all(|((raw, lem), b)| raw == b || lem == b))
     };
+    let own: Vec<(String, Category)> = Category::ALL.iter().map(|&c| (c.text(), c)).collect();
+    let names = own
+        .iter()
+        .map(|(n, c)| (n.as_str(), *c))
+        .chain(OBJECTS.iter().map(|o| (o.phrase, o.category)));
     let mut best: Option<(usize, Category)> = None;
-    for c in Category::ALL {
-        let own = c.text();
-        let names = std::iter::once(own.as_str()).chain(
-            SYNONYMS
-                .iter()
-                .filter(|(k, _)| *k == c)
-                .flat_map(|(_, s)| s.iter().copied()),
-        );
-        for name in names {
-            // A plural names the category too (`mugs`).
-            let plural = format!("{name}s");
-            if (found(name) || found(&plural)) && best.is_none_or(|(len, _)| name.len() > len) {
-                best = Some((name.len(), c));
-            }
+    for (name, c) in names {
+        if found(name) && best.is_none_or(|(len, _)| name.len() > len) {
+            best = Some((name.len(), c));
         }
     }
     best.map(|(_, c)| c)
@@ -136,7 +105,14 @@ mod tests {
         assert_eq!(category_in("empty the bin"), Some(Category::TrashCan));
         assert_eq!(category_in("all the bottles"), Some(Category::Bottle));
         assert_eq!(category_in("hold it"), None);
-        // Whole words only: "cupboard" is no cup.
-        assert_eq!(category_in("open the cupboard"), None);
+        assert_eq!(
+            category_in("put on the headphones"),
+            Some(Category::Earphone)
+        );
+        // Whole words only: a "cupboard" is no cup.
+        assert_eq!(
+            category_in("open the cupboard"),
+            Some(Category::StorageFurniture)
+        );
     }
 }
