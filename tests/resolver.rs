@@ -1,7 +1,6 @@
 //! The instruction resolver on phrasings not used to build it, and `graspbed resolve`.
 
-use std::path::Path;
-use std::process::Command;
+mod common;
 
 use graspbed::affordance::instruction::{Resolver, evaluate, read_labelled};
 use graspbed::asset::Affordance;
@@ -58,9 +57,7 @@ fn the_resolver_gets_held_out_phrasings_right() {
 }
 
 fn instructions(file: &str) -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/instructions")
-        .join(file)
+    common::repo("tests/data/instructions").join(file)
 }
 
 /// The held-apart part's floors. Measured once, at the end of the issue-18 work, on
@@ -213,10 +210,7 @@ fn statements_greetings_and_noise_are_unknown() {
 
 #[test]
 fn resolve_prints_one_json_object_per_text() {
-    let out = Command::new(env!("CARGO_BIN_EXE_graspbed"))
-        .args(["resolve", "Slice the bread", "Hi"])
-        .output()
-        .unwrap();
+    let out = common::graspbed(&["resolve", "Slice the bread", "Hi"], 1);
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
     let lines: Vec<serde_json::Value> = text
@@ -233,10 +227,10 @@ fn resolve_prints_one_json_object_per_text() {
 
 #[test]
 fn explain_shows_cues_frames_scores_and_confidence() {
-    let out = Command::new(env!("CARGO_BIN_EXE_graspbed"))
-        .args(["resolve", "--explain", "Pour the soup into the bowl, pls"])
-        .output()
-        .unwrap();
+    let out = common::graspbed(
+        &["resolve", "--explain", "Pour the soup into the bowl, pls"],
+        1,
+    );
     assert!(
         out.status.success(),
         "{}",
@@ -254,21 +248,15 @@ fn explain_shows_cues_frames_scores_and_confidence() {
     ] {
         assert!(text.contains(want), "{want:?} missing from:\n{text}");
     }
-    let out = Command::new(env!("CARGO_BIN_EXE_graspbed"))
-        .args(["resolve", "--explain", "grabb the mugg"])
-        .output()
-        .unwrap();
+    let out = common::graspbed(&["resolve", "--explain", "grabb the mugg"], 1);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("label: grasp"), "{text}");
 }
 
 #[test]
 fn eval_reports_per_label_and_reliability_on_a_file() {
-    let out = Command::new(env!("CARGO_BIN_EXE_graspbed"))
-        .args(["resolve", "--eval"])
-        .arg(instructions("extra_tuning.tsv"))
-        .output()
-        .unwrap();
+    let file = instructions("extra_tuning.tsv");
+    let out = common::graspbed(&["resolve", "--eval", file.to_str().unwrap()], 1);
     assert!(
         out.status.success(),
         "{}",

@@ -48,24 +48,11 @@ pub enum BenchCommand {
     /// Clutter-removal rounds (scene drawn and settled, then observe, plan, grasp, remove
     /// until done) on 1 thread, each timed, then on N threads.
     Clutter {
-        /// The object set.
-        #[arg(long, default_value = "objects/clutter")]
-        objects: PathBuf,
-        /// pile or packed.
-        #[arg(long, default_value = "pile")]
-        scene: String,
-        /// Objects per round.
-        #[arg(long, default_value_t = 5)]
-        objects_per_round: usize,
+        #[command(flatten)]
+        round: super::clutter::RoundArgs,
         /// Rounds per thread count.
         #[arg(long, default_value_t = 20)]
         rounds: usize,
-        /// Policy.
-        #[arg(long, default_value = "antipodal")]
-        policy: String,
-        /// Seed of the rounds.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
         /// Threads of the parallel run.
         #[arg(long, default_value_t = 2)]
         threads: usize,
@@ -133,23 +120,12 @@ pub fn bench(c: BenchCommand, out: &mut String) -> anyhow::Result<()> {
             }
         }
         BenchCommand::Clutter {
-            objects,
-            scene,
-            objects_per_round,
+            round,
             rounds,
-            policy,
-            seed,
             threads,
             json,
         } => {
-            let options = crate::testbed::clutter::ClutterOptions {
-                objects_per_round,
-                rounds,
-                policy,
-                seed,
-                ..crate::testbed::clutter::ClutterOptions::new(objects, scene.parse()?)
-            };
-            let b = bench::bench_clutter(options, threads)?;
+            let b = bench::bench_clutter(round.options(rounds)?, threads)?;
             if json {
                 line(out, serde_json::to_string_pretty(&b)?);
             } else {

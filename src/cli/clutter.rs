@@ -10,9 +10,9 @@ use crate::asset::{Want, arg_path};
 use crate::shard::Shard;
 use crate::testbed::clutter::{self, Clutter, ClutterOptions};
 
-/// `graspbed clutter`.
+/// What both `graspbed clutter` and `graspbed bench clutter` take to make rounds.
 #[derive(Args)]
-pub struct ClutterArgs {
+pub struct RoundArgs {
     /// The object set: a folder of object folders and/or a set.toml listing them.
     #[arg(long, default_value = "objects/clutter")]
     objects: PathBuf,
@@ -22,13 +22,36 @@ pub struct ClutterArgs {
     /// Objects drawn per round.
     #[arg(long, default_value_t = 5)]
     objects_per_round: usize,
-    /// Rounds.
-    #[arg(long, default_value_t = 100)]
-    rounds: usize,
     /// Policy: centroid, random, antipodal, affordance, or an outside planner's SPEC
     /// ("external:PROGRAM ARG...", http://HOST:PORT/PATH; docs/policy-protocol.md).
     #[arg(long, default_value = "antipodal")]
     policy: String,
+    /// The run's seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+impl RoundArgs {
+    /// The options of `rounds` rounds of these arguments (everything else at its default).
+    pub fn options(self, rounds: usize) -> anyhow::Result<ClutterOptions> {
+        Ok(ClutterOptions {
+            objects_per_round: self.objects_per_round,
+            rounds,
+            policy: self.policy,
+            seed: self.seed,
+            ..ClutterOptions::new(self.objects, self.scene.parse()?)
+        })
+    }
+}
+
+/// `graspbed clutter`.
+#[derive(Args)]
+pub struct ClutterArgs {
+    #[command(flatten)]
+    round: RoundArgs,
+    /// Rounds.
+    #[arg(long, default_value_t = 100)]
+    rounds: usize,
     /// Model SPEC scoring the points for the policy (default: none).
     #[arg(long)]
     model: Option<String>,
@@ -39,9 +62,6 @@ pub struct ClutterArgs {
     /// What the planner and the model are told of object instances: none or gt.
     #[arg(long, default_value = "none")]
     segmentation: String,
-    /// The run's seed.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
     /// Gripper folder.
     #[arg(long, default_value = clutter::DEFAULT_GRIPPER)]
     gripper: PathBuf,
@@ -58,16 +78,12 @@ pub struct ClutterArgs {
 pub fn clutter(a: ClutterArgs, out: &mut String) -> anyhow::Result<()> {
     let shard = Shard::resolve(a.shard).map_err(anyhow::Error::msg)?;
     let options = ClutterOptions {
-        objects_per_round: a.objects_per_round,
-        rounds: a.rounds,
-        policy: a.policy,
         model: a.model,
         instruction: a.instruction,
         segmentation: a.segmentation.parse()?,
-        seed: a.seed,
         shard: shard.is_partial().then_some(shard),
         gripper: arg_path(&a.gripper, Want::FolderWith("gripper.toml")),
-        ..ClutterOptions::new(a.objects, a.scene.parse()?)
+        ..a.round.options(a.rounds)?
     };
     let setup = Clutter::load(options)?;
     let part = clutter::run_clutter(&setup, &Bar::new("rounds"))?;

@@ -129,11 +129,6 @@ impl Http {
         Ok(server)
     }
 
-    /// The URL.
-    pub fn url(&self) -> &str {
-        &self.url
-    }
-
     /// One exchange (`GET` without a body, `POST` with one), retried on connection
     /// failures and timeouts; returns the body of a 200 answer.
     fn request(&self, body: Option<&str>) -> Result<String, RpcError> {

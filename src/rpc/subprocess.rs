@@ -55,11 +55,6 @@ impl Subprocess {
             handshake,
         })
     }
-
-    /// The program and its arguments.
-    pub fn argv(&self) -> &[String] {
-        &self.argv
-    }
 }
 
 /// Parses the part after `external:` into an argv list (whitespace separated, double quotes
