@@ -16,7 +16,7 @@ use super::model::ModelError;
 use super::wire::RemoteModel;
 use crate::rpc::Subprocess;
 
-pub use super::wire::PROTOCOL_VERSION;
+pub use crate::rpc::binary::PROTOCOL_VERSION;
 
 /// A model served by a subprocess.
 pub type ExternalModel = RemoteModel<Subprocess>;

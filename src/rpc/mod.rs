@@ -16,6 +16,7 @@
 //!
 //! Use [`Channel`] to write a protocol once for both.
 
+pub mod binary;
 pub mod http;
 pub mod subprocess;
 

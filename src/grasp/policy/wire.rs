@@ -7,8 +7,8 @@ use serde_json::{Map, Value, json};
 
 use super::convention::Convention;
 use super::{Observation, PlannedGrasp, PolicyError};
-use crate::affordance::wire::{PROTOCOL_VERSION, encode_f32};
 use crate::grasp::{Grasp, GripperGeometry};
+use crate::rpc::binary::{PROTOCOL_VERSION, encode_f32};
 use crate::sensor::camera::camera_matrix;
 use crate::sensor::{Camera, DepthFrame};
 
