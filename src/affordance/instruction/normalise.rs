@@ -59,6 +59,9 @@ const EXPANSIONS: &[(&str, &str)] = &[
     ("ya", "you"),
     ("ur", "your"),
     ("teh", "the"),
+    // Misspellings too short for the typo tolerance.
+    ("lye", "lie"),
+    ("pur", "pour"),
     ("thx", "thanks"),
 ];
 

@@ -242,7 +242,70 @@ const PLACE_VERBS: &[&str] = &[
     "stuff", "hang", "stand", "slide",
 ];
 /// Verbs that, with a bare "on", put clothing on ("put your hat on", "try the cap on").
-const WEAR_VERBS: &[&str] = &["put", "slip", "pull", "try", "get", "pop", "have"];
+const WEAR_VERBS: &[&str] = &[
+    "put", "slip", "pull", "try", "get", "pop", "have", "throw", "stick", "chuck", "whack",
+];
+/// Verbs that move a substance from one thing into another ("pour", "tip", "ladle"): with a
+/// vessel as their object they empty it (pourable), otherwise the place receives (contain).
+const TRANSFER_VERBS: &[&str] = &[
+    "pour", "tip", "ladle", "spoon", "scoop", "empty", "decant", "drain", "dump", "shake",
+];
+/// What is shown on a screen or played through a speaker: "put the news on" is not a
+/// placement.
+const SCREEN_MEDIA: &[&str] = &[
+    "news",
+    "film",
+    "movie",
+    "show",
+    "programme",
+    "program",
+    "channel",
+    "video",
+    "cartoon",
+    "slideshow",
+    "recipe",
+    "series",
+    "episode",
+];
+const AUDIO_MEDIA: &[&str] = &[
+    "music",
+    "song",
+    "tune",
+    "podcast",
+    "radio",
+    "album",
+    "playlist",
+    "audiobook",
+    "track",
+];
+/// Verbs that cut: with a result ("slit the envelope open") the cutting is what is asked.
+const CUT_VERBS: &[&str] = &[
+    "cut", "slice", "slit", "snip", "saw", "carve", "hack", "chop",
+];
+/// Openers of small talk: a clause starting so asks the robot about itself or is social,
+/// not for an affordance ("Do you like music?", "See you later!", "Sing me a song").
+const SMALL_TALK: &[&[&str]] = &[
+    &["see", "you"],
+    &["see", "ya"],
+    &["do", "you", "like"],
+    &["do", "you", "enjoy"],
+    &["do", "you", "love"],
+    &["do", "you", "have"],
+    &["do", "you", "know"],
+    &["have", "you", "ever"],
+    &["sing"],
+    &["tell", "me", "a"],
+    &["tell", "me", "about"],
+    &["what", "be", "your"],
+    &["who", "be", "you"],
+    &["how", "be", "you"],
+    &["nice", "to", "meet"],
+    &["good", "night"],
+    &["goodnight"],
+    &["talk", "to", "you"],
+    &["catch", "you"],
+    &["be", "you", "a"],
+];
 const GRASP_VERBS: &[&str] = &[
     "grasp", "grab", "grip", "hold", "take", "clutch", "pick", "carry",
 ];
@@ -305,6 +368,12 @@ const PUSH_VERBS: &[&str] = &[
     "push", "shove", "nudge", "hit", "tap", "press", "click", "punch",
 ];
 const RESULTS: &[&str] = &["open", "close", "shut"];
+/// Verbs that, with a key or button named, work it: "hold down shift", "select 2 minutes on
+/// the panel", "write an email on the keyboard".
+const KEY_VERBS: &[&str] = &[
+    "hold", "punch", "enter", "smash", "jab", "select", "write", "input", "dial", "ring", "flick",
+    "activate", "toggle", "switch", "hammer", "mash",
+];
 /// Words after which a word is a noun: "the cup" is a mug, "cup it" is wrapping.
 const DETERMINERS: &[&str] = &[
     "the", "a", "an", "this", "that", "my", "your", "his", "her", "our", "their", "its", "some",
@@ -318,6 +387,7 @@ const NOUN_READINGS: &[(&str, &str)] = &[
     ("empty", "empties"),
     ("saw", "handsaw"),
     ("rest", "remainder"),
+    ("lift", "elevator"),
 ];
 /// Words that open a question.
 const QUESTION_WORDS: &[&str] = &[
@@ -491,7 +561,7 @@ impl Resolver {
                 })
                 .collect();
         }
-        let statement = is_statement(text, &clauses);
+        let statement = is_statement(text, &clauses, &self.verb_heads);
         let mut score = [0.0f32; 18];
         let mut add = |label: Affordance, w: f32| score[label.channel()] += w;
 
@@ -565,7 +635,7 @@ impl Resolver {
             // Placement: "put X in Y" is contain, "put X on Y" support.
             if let Some(v) = w
                 .iter()
-                .position(|t| !t.negated && PLACE_VERBS.contains(&t.lemma.as_str()))
+                .position(|t| !t.negated && !t.noun && PLACE_VERBS.contains(&t.lemma.as_str()))
                 && !worn
             {
                 let verb = w[v].lemma.as_str();
@@ -600,6 +670,28 @@ impl Resolver {
                             .iter()
                             .any(|t| POINTED.contains(&t.lemma.as_str()))
                 });
+                // "Put the news on the telly", "put some tunes on": media are shown or played.
+                let media = |set: &[&str]| {
+                    prep.is_some_and(|j| {
+                        w[v + 1..j].iter().any(|t| set.contains(&t.lemma.as_str()))
+                    }) || (w.get(v + 1).is_some_and(|t| t.lemma == "on")
+                        && w[v + 1..].iter().any(|t| set.contains(&t.lemma.as_str())))
+                };
+                let media_label = if media(SCREEN_MEDIA) {
+                    Some(Affordance::Display)
+                } else if media(AUDIO_MEDIA) {
+                    Some(Affordance::Listen)
+                } else {
+                    None
+                };
+                let prep = if let Some(label) = media_label {
+                    add(label, 2.5 * c.weight);
+                    factor[Affordance::Support.channel()] *= 1.0 - (1.0 - 0.3) * c.weight;
+                    note(format!("\"{verb} <media> on\": {label} +2.5, support x0.3"));
+                    None
+                } else {
+                    prep
+                };
                 if let Some(j) = prep {
                     let object = &w[v + 1..j];
                     let is_on = matches!(w[j].lemma.as_str(), "on" | "onto" | "upon");
@@ -737,22 +829,79 @@ impl Resolver {
             // Driving a point into something is stabbing.
             if has(THRUST_VERBS)
                 && has(&["into", "through"])
-                && has(&["point", "tip", "blade", "knife", "end"])
+                && (has(&["point", "tip", "blade", "knife", "end"])
+                    || has(POINTED)
+                    || self
+                        .objects_in(w)
+                        .iter()
+                        .any(|o| o.category.affordances().contains(&Affordance::Stab)))
             {
                 add(Affordance::Stab, 2.5 * c.weight);
                 note("\"drive the point into X\": stab +2.5".into());
             }
             // "pour X into Y" with no source named: Y receives, so Y contains.
-            if let Some(p) = w.iter().position(|t| t.lemma == "pour") {
+            // "Empty the bottle into the sink", "tip the contents of the bowl onto the plate":
+            // with a vessel as the object, the vessel is emptied.
+            if let Some(p) = w
+                .iter()
+                .position(|t| !t.negated && !t.noun && TRANSFER_VERBS.contains(&t.lemma.as_str()))
+            {
+                let into = (p + 1..w.len()).find(|&j| {
+                    matches!(
+                        w[j].lemma.as_str(),
+                        "into" | "in" | "onto" | "down" | "over" | "out"
+                    )
+                });
+                let object_end = into.unwrap_or(w.len());
+                let vessel = self.objects_in(&w[p + 1..object_end]).iter().any(|o| {
+                    o.category.affordances().contains(&Affordance::Pourable)
+                        || o.also.contains(&Affordance::Pourable)
+                });
                 let source = w.iter().any(|t| matches!(t.lemma.as_str(), "from" | "out"));
-                let target = w[p + 1..]
+                // "Tip the last of the juice out of the bottle": the vessel is the source.
+                let from_vessel = w[p + 1..]
                     .iter()
-                    .any(|t| matches!(t.lemma.as_str(), "into" | "in"));
-                if target && !source {
+                    .position(|t| matches!(t.lemma.as_str(), "from" | "out"))
+                    .is_some_and(|k| {
+                        self.objects_in(&w[p + 1 + k..]).iter().any(|o| {
+                            o.category.affordances().contains(&Affordance::Pourable)
+                                || o.also.contains(&Affordance::Pourable)
+                        })
+                    });
+                if (vessel && into.is_some() && w[p].lemma != "pour") || from_vessel {
+                    add(Affordance::Pourable, 2.5 * c.weight);
+                    factor[Affordance::Contain.channel()] *= 1.0 - (1.0 - 0.4) * c.weight;
+                    note("\"empty the <vessel> into X\": pourable +2.5, contain x0.4".into());
+                } else if into.is_some_and(|j| matches!(w[j].lemma.as_str(), "into" | "in"))
+                    && !source
+                    && !vessel
+                {
                     add(Affordance::Contain, 3.5 * c.weight);
                     factor[Affordance::Pourable.channel()] *= 1.0 - (1.0 - 0.4) * c.weight;
                     note("\"pour X into Y\": Y receives: contain +3.5, pourable x0.4".into());
                 }
+            }
+            // "Slit the envelope open": the cutting is asked, the opening follows.
+            if has(CUT_VERBS) && has(&["open"]) {
+                factor[Affordance::Openable.channel()] *= 1.0 - (1.0 - 0.4) * c.weight;
+                note("cut verb with a result (\"slit X open\"): openable x0.4".into());
+            }
+            // "Bin this wrapper": "bin" as the command is throwing away.
+            if w.first().is_some_and(|t| t.lemma == "bin") {
+                add(Affordance::Contain, 3.0 * c.weight);
+                note("\"bin X\": contain +3.0".into());
+            }
+            // A hat pulled over the ears or head is worn: "pull the beanie down over your ears".
+            if has(&["over", "on", "down"])
+                && has(&["ear", "head"])
+                && self
+                    .objects_in(w)
+                    .iter()
+                    .any(|o| o.category.affordances().contains(&Affordance::Wear))
+            {
+                add(Affordance::Wear, 2.5 * c.weight);
+                factor[Affordance::Pull.channel()] *= 1.0 - (1.0 - 0.4) * c.weight;
+                note("a hat over the ears or head: wear +2.5, pull x0.4".into());
             }
             // A manner verb beats its result: "pull the door open", "push the drawer shut".
             if (has(PULL_VERBS) || has(&PUSH_VERBS[..3])) && has(RESULTS) {
@@ -765,7 +914,7 @@ impl Resolver {
                 note("push or pull verb: move x0.5".into());
             }
             // Pushing, hitting or holding down a key or button is pressing.
-            if has(KEY_WORDS) && (has(PUSH_VERBS) || has(&["hold", "punch", "enter"])) {
+            if has(KEY_WORDS) && (has(PUSH_VERBS) || has(KEY_VERBS)) {
                 add(Affordance::Press, 2.0 * c.weight);
                 factor[Affordance::Pushable.channel()] *= 1.0 - (1.0 - 0.3) * c.weight;
                 factor[Affordance::Grasp.channel()] *= 1.0 - (1.0 - 0.5) * c.weight;
@@ -913,14 +1062,20 @@ impl Resolver {
             let mut negate = 0usize;
             for (i, w) in words.iter().enumerate() {
                 let lemma = w.lemma.as_str();
-                if matches!(lemma, "and" | "then" | "but" | "so" | "or") {
-                    let purpose = lemma == "so"
-                        && words.get(i + 1).is_some_and(|n| {
-                            matches!(
-                                n.lemma.as_str(),
-                                "i" | "we" | "you" | "that" | "it" | "they"
-                            )
-                        });
+                if matches!(
+                    lemma,
+                    "and" | "then" | "but" | "so" | "or" | "until" | "while"
+                ) {
+                    // "... until it opens" says when to stop, "while I ..." what else happens:
+                    // like a purpose clause, they count half.
+                    let purpose = matches!(lemma, "until" | "while")
+                        || lemma == "so"
+                            && words.get(i + 1).is_some_and(|n| {
+                                matches!(
+                                    n.lemma.as_str(),
+                                    "i" | "we" | "you" | "that" | "it" | "they"
+                                )
+                            });
                     if !current.words.is_empty() {
                         clauses.push(current);
                     }
@@ -986,6 +1141,16 @@ impl Resolver {
             }
             all.extend(words);
         }
+        // Small talk asks nothing of an object, whatever it names.
+        clauses.retain(|c| {
+            !SMALL_TALK.iter().any(|opener| {
+                c.words.len() >= opener.len()
+                    && c.words
+                        .iter()
+                        .zip(opener.iter())
+                        .all(|(t, o)| t.lemma == *o)
+            })
+        });
         (clauses, all)
     }
 }
@@ -1021,7 +1186,7 @@ fn bare_on(after: &[Token]) -> bool {
 
 /// Whether the text describes rather than asks: no question, no request, and an early
 /// copula after a noun phrase ("The mug is blue.", "The table looks old.").
-fn is_statement(text: &str, clauses: &[Clause]) -> bool {
+fn is_statement(text: &str, clauses: &[Clause], verb_heads: &BTreeSet<String>) -> bool {
     if text.contains('?') {
         return false;
     }
@@ -1048,7 +1213,16 @@ fn is_statement(text: &str, clauses: &[Clause]) -> bool {
                 | "a"
         )
     });
-    starts_with_noun_phrase && w.iter().take(6).any(|l| COPULAS.contains(l))
+    // "It's cold, I need something on my head": a later clause that asks makes it a request.
+    let asks_later = clauses[1..].iter().any(|c| {
+        c.words
+            .first()
+            .is_some_and(|f| verb_heads.contains(&f.lemma))
+            || c.words
+                .iter()
+                .any(|t| matches!(t.lemma.as_str(), "need" | "want" | "please" | "let"))
+    });
+    starts_with_noun_phrase && w.iter().take(6).any(|l| COPULAS.contains(l)) && !asks_later
 }
 
 /// Whether the cue's lemmas appear in `words` in order, at most three other words between
