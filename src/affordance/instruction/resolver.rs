@@ -248,7 +248,18 @@ const WEAR_VERBS: &[&str] = &[
 /// Verbs that move a substance from one thing into another ("pour", "tip", "ladle"): with a
 /// vessel as their object they empty it (pourable), otherwise the place receives (contain).
 const TRANSFER_VERBS: &[&str] = &[
-    "pour", "tip", "ladle", "spoon", "scoop", "empty", "decant", "drain", "dump", "shake",
+    "pour", "tip", "ladle", "spoon", "scoop", "empty", "decant", "drain", "dump", "shake", "tilt",
+    "serve",
+];
+/// Verbs that force a thing somewhere: with "in" and a container after it, it goes in
+/// ("shove the cake in the fridge"); without one it is pushed ("shove the drawer in").
+const FORCE_VERBS: &[&str] = &[
+    "shove", "push", "jam", "cram", "squeeze", "stuff", "stick", "squash",
+];
+/// Verbs of moving a thing along the floor: with "over" or "across" they relocate it ("drag
+/// the bin over to the door").
+const RELOCATE_VERBS: &[&str] = &[
+    "drag", "haul", "slide", "wheel", "scoot", "shuffle", "carry",
 ];
 /// What is shown on a screen or played through a speaker: "put the news on" is not a
 /// placement.
@@ -827,8 +838,9 @@ impl Resolver {
                 }
             }
             // Driving a point into something is stabbing.
-            if has(THRUST_VERBS)
-                && has(&["into", "through"])
+            if w.iter()
+                .any(|t| !t.negated && !t.noun && THRUST_VERBS.contains(&t.lemma.as_str()))
+                && has(&["into", "through", "in"])
                 && (has(&["point", "tip", "blade", "knife", "end"])
                     || has(POINTED)
                     || self
@@ -880,6 +892,71 @@ impl Resolver {
                     factor[Affordance::Pourable.channel()] *= 1.0 - (1.0 - 0.4) * c.weight;
                     note("\"pour X into Y\": Y receives: contain +3.5, pourable x0.4".into());
                 }
+            }
+            // "Shove the rest of the cake in the fridge": forced into a container, it is stored.
+            if let Some(v) = w
+                .iter()
+                .position(|t| !t.negated && !t.noun && FORCE_VERBS.contains(&t.lemma.as_str()))
+                && let Some(j) = (v + 1..w.len())
+                    .find(|&j| matches!(w[j].lemma.as_str(), "in" | "into" | "inside"))
+                && !self
+                    .objects_in(&w[v + 1..j])
+                    .iter()
+                    .any(|o| o.category.affordances().contains(&Affordance::Stab))
+                && !w[v + 1..j]
+                    .iter()
+                    .any(|t| POINTED.contains(&t.lemma.as_str()))
+                && self.objects_in(&w[j + 1..]).iter().any(|o| {
+                    o.category.affordances().contains(&Affordance::Contain)
+                        || o.also.contains(&Affordance::Contain)
+                })
+            {
+                add(Affordance::Contain, 3.0 * c.weight);
+                factor[Affordance::Pushable.channel()] *= 1.0 - (1.0 - 0.4) * c.weight;
+                note("\"shove X into <a container>\": contain +3.0, pushable x0.4".into());
+            }
+            // "Park yourself on the stool", "pop yourself down": oneself on a seat is sitting.
+            if has(&["yourself", "myself", "ourselves"])
+                && has(&["on", "down", "in", "onto"])
+                && !has(&["lie", "lay", "stretch", "sprawl", "sleep", "nap", "rest"])
+                && !has(&["help", "hurt"])
+            {
+                let objects = self.objects_in(w);
+                if objects.is_empty()
+                    || objects
+                        .iter()
+                        .any(|o| o.category.affordances().contains(&Affordance::Sittable))
+                {
+                    add(Affordance::Sittable, 3.0 * c.weight);
+                    note("\"park yourself on X\": sittable +3.0".into());
+                }
+            }
+            // "Drag the bin over to the door": moved along to a new place.
+            if has(RELOCATE_VERBS)
+                && has(&["over", "across", "along"])
+                && has(&["to", "next", "beside", "near", "along", "across"])
+                && !has(&["toward", "towards"])
+            {
+                add(Affordance::Move, 3.0 * c.weight);
+                factor[Affordance::Pull.channel()] *= 1.0 - (1.0 - 0.5) * c.weight;
+                note("\"drag X over to Y\": move +3.0, pull x0.5".into());
+            }
+            // "Tap the screen": a touch screen is pressed.
+            if has(&["tap", "touch", "swipe", "press"])
+                && has(&[
+                    "screen",
+                    "touchscreen",
+                    "tablet",
+                    "phone",
+                    "smartphone",
+                    "ipad",
+                    "icon",
+                    "app",
+                ])
+            {
+                add(Affordance::Press, 2.5 * c.weight);
+                factor[Affordance::Display.channel()] *= 1.0 - (1.0 - 0.5) * c.weight;
+                note("tapping a touch screen: press +2.5, display x0.5".into());
             }
             // "Slit the envelope open": the cutting is asked, the opening follows.
             if has(CUT_VERBS) && has(&["open"]) {
@@ -1149,8 +1226,58 @@ impl Resolver {
                         .iter()
                         .zip(opener.iter())
                         .all(|(t, o)| t.lemma == *o)
+            }) && !c.words.windows(2).any(|p| {
+                matches!(p[0].lemma.as_str(), "hear" | "see" | "understand") && p[1].lemma == "me"
             })
         });
+        // "I watched a film yesterday.": a report of the past, with nothing asked.
+        let past = |w: &Word| {
+            (w.text.ends_with("ed") && w.lemma != w.text)
+                || matches!(
+                    w.text.as_str(),
+                    "saw"
+                        | "had"
+                        | "went"
+                        | "got"
+                        | "made"
+                        | "took"
+                        | "ate"
+                        | "drank"
+                        | "bought"
+                        | "heard"
+                        | "broke"
+                        | "fell"
+                        | "left"
+                        | "lost"
+                        | "found"
+                )
+        };
+        let asks = all.iter().any(|w| {
+            matches!(
+                w.lemma.as_str(),
+                "but"
+                    | "can"
+                    | "could"
+                    | "would"
+                    | "need"
+                    | "want"
+                    | "please"
+                    | "help"
+                    | "let"
+                    | "should"
+                    | "how"
+                    | "where"
+                    | "which"
+            )
+        }) || text.contains('?');
+        if all
+            .first()
+            .is_some_and(|w| matches!(w.lemma.as_str(), "i" | "we" | "he" | "she" | "they"))
+            && all.get(1).is_some_and(past)
+            && !asks
+        {
+            clauses.clear();
+        }
         (clauses, all)
     }
 }
