@@ -308,7 +308,7 @@ pub const CUES: &[Cue] = &[
     (Display, "movie", 2.0, Noun),
     (Display, "film", 2.0, Noun),
     (Display, "video", 2.0, Noun),
-    (Display, "time", 1.5, Noun),
+    (Display, "time", 1.2, Noun),
     (Display, "dial", 1.5, Noun),
     (Display, "face", 1.0, Noun),
     (Display, "what be on", 1.5, Noun),

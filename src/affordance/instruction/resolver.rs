@@ -297,12 +297,9 @@ const CUT_VERBS: &[&str] = &[
 /// not for an affordance ("Do you like music?", "See you later!", "Sing me a song").
 const SMALL_TALK: &[&[&str]] = &[
     &["see", "you"],
+    &["do", "you"],
+    &["sleep", "well"],
     &["see", "ya"],
-    &["do", "you", "like"],
-    &["do", "you", "enjoy"],
-    &["do", "you", "love"],
-    &["do", "you", "have"],
-    &["do", "you", "know"],
     &["have", "you", "ever"],
     &["sing"],
     &["tell", "me", "a"],
@@ -1226,9 +1223,11 @@ impl Resolver {
                         .iter()
                         .zip(opener.iter())
                         .all(|(t, o)| t.lemma == *o)
-            }) && !c.words.windows(2).any(|p| {
-                matches!(p[0].lemma.as_str(), "hear" | "see" | "understand") && p[1].lemma == "me"
-            })
+            }) && !questions_the_robot(&c.words)
+                && !c.words.windows(2).any(|p| {
+                    matches!(p[0].lemma.as_str(), "hear" | "see" | "understand")
+                        && p[1].lemma == "me"
+                })
         });
         // "I watched a film yesterday.": a report of the past, with nothing asked.
         let past = |w: &Word| {
@@ -1279,6 +1278,20 @@ impl Resolver {
             clauses.clear();
         }
         (clauses, all)
+    }
+}
+
+/// Whether a clause asks about the robot or how things are, not for an action: "are you
+/// listening?", "how does a fridge keep things cold?" ("are you able to ...", "how does this
+/// ... open?" ask for one).
+fn questions_the_robot(words: &[Token]) -> bool {
+    let l: Vec<&str> = words.iter().take(3).map(|t| t.lemma.as_str()).collect();
+    match l.as_slice() {
+        ["be", "you", third, ..] => !matches!(*third, "able" | "go" | "free" | "ready"),
+        // "How does a fridge ...": how things work in general; "how does this laptop open?"
+        // asks about the one at hand.
+        ["how", "do", "a" | "an", ..] => true,
+        _ => false,
     }
 }
 
