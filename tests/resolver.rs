@@ -60,50 +60,28 @@ fn instructions(file: &str) -> std::path::PathBuf {
     common::repo("tests/data/instructions").join(file)
 }
 
-/// The held-apart part's floors. Measured once, at the end of the issue-18 work, on
-/// 2026-12-23 at commit 050bf82 with `cargo test --release --test resolver held_apart --
-/// --nocapture`: top-1 88.2 % (157/178), non-instructions unknown 95.5 % (21/22), expected
-/// calibration error 0.022 (docs/affordance.md has the tables). Each floor is the measured
-/// value minus 2 points, so that a harmless change of weights does not fail the test but a
-/// regression does. Raising them needs a fresh held-apart part, not this one (its lines
-/// were never looked at; tuning on them would end its use as a measure).
-const HELDOUT_TOP1_FLOOR: f64 = 0.862;
-const HELDOUT_UNKNOWN_FLOOR: f64 = 0.935;
-/// The expected calibration error measured on the held-apart part (0.022), plus 0.02.
-const HELDOUT_ECE_BOUND: f64 = 0.042;
-
-// The only reader of heldout.tsv. It prints the summary and the per-label table, never the
-// wrong lines: looking at them would make the part a tuning set.
-#[test]
-fn held_apart_instructions_meet_the_recorded_floors() {
-    let lines = read_labelled(&instructions("heldout.tsv")).unwrap();
-    let e = evaluate(&Resolver::new(), &lines);
-    println!("held-apart part:\n{}", e.to_text(false));
-    assert!(
-        e.accuracy() >= HELDOUT_TOP1_FLOOR,
-        "top-1 {:.3} below the floor {HELDOUT_TOP1_FLOOR}",
-        e.accuracy()
-    );
-    assert!(
-        e.unknown_rate() >= HELDOUT_UNKNOWN_FLOOR,
-        "unknown rate {:.3} below the floor {HELDOUT_UNKNOWN_FLOOR}",
-        e.unknown_rate()
-    );
-    assert!(
-        e.ece <= HELDOUT_ECE_BOUND,
-        "expected calibration error {:.3} above the bound {HELDOUT_ECE_BOUND}",
-        e.ece
-    );
-}
-
-// The tuning parts: the resolver was tuned on them, so these only guard against regressions.
+// heldout.tsv was the held-apart part until 2026-12-23: measured once (top-1 88.2 %,
+// non-instructions unknown 95.5 %, ECE 0.022), then retired to tuning (see
+// tests/data/instructions/README.md). The held-apart part is now fresh.tsv, which only the
+// lead's accuracy test reads. heldout.tsv is a tuning file like the others below, so its
+// check guards against regressions only; it says nothing about generalisation.
+//
+// The tuning files and their floors: measured on branch `tune`, 2026-12-23, with `graspbed
+// resolve --eval FILE` (top-1 / unknown): tuning.tsv 100 % / 100 %, heldout.tsv 98.3 % /
+// 100 %, extra_tuning.tsv 99.2 % / 100 %, tuning_more.tsv 99.8 % / 100 %. Each floor is a
+// couple of points below, so that a harmless change of weights passes but a regression fails.
 #[test]
 fn tuning_instructions_stay_resolved() {
-    for (file, floor) in [("tuning.tsv", 0.97), ("extra_tuning.tsv", 0.97)] {
+    for (file, floor) in [
+        ("tuning.tsv", 0.98),
+        ("heldout.tsv", 0.96),
+        ("extra_tuning.tsv", 0.97),
+        ("tuning_more.tsv", 0.97),
+    ] {
         let lines = read_labelled(&instructions(file)).unwrap();
         let e = evaluate(&Resolver::new(), &lines);
         assert!(
-            e.accuracy() >= floor && e.unknown_rate() >= 0.95,
+            e.accuracy() >= floor && e.unknown_rate() >= 0.97 && e.ece <= 0.05,
             "{file}:\n{}",
             e.to_text(true)
         );

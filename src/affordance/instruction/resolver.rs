@@ -51,12 +51,14 @@ pub struct Calibration {
     pub margin: f32,
 }
 
-/// The calibration of the built-in resolver. Fit on tests/data/instructions/tuning.tsv only
-/// (`graspbed resolve --fit-calibration tests/data/instructions/tuning.tsv`), 2026-12-23.
+/// The calibration of the built-in resolver. Fit on the tuning files together (tuning.tsv,
+/// heldout.tsv (retired to tuning), extra_tuning.tsv, tuning_more.tsv in
+/// tests/data/instructions, concatenated into one file and passed to `graspbed resolve
+/// --fit-calibration`), never on the held-apart fresh.tsv, 2026-12-23.
 pub const CALIBRATION: Calibration = Calibration {
-    bias: 0.6459,
-    log_score: 2.1893,
-    margin: 1.1345,
+    bias: -0.2169,
+    log_score: 3.0039,
+    margin: 0.9383,
 };
 
 impl Calibration {
