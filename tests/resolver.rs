@@ -88,6 +88,25 @@ fn tuning_instructions_stay_resolved() {
     }
 }
 
+// The held-apart part: fresh.tsv (393 lines: 335 instructions over the 18 labels, 58
+// non-instructions), written on 2026-12-23 by a writer who never saw the resolver, committed
+// before the second tuning round, and read by nothing but this test. Measured once, after
+// that round (main at 853e544, `graspbed resolve --eval tests/data/instructions/fresh.tsv`):
+// top-1 94.3 % (316/335), non-instructions unknown 98.3 % (57/58), ECE 0.015. Before the
+// round the same resolver had scored 87.8 % / 91.4 % / 0.060 on it (a baseline taken without
+// looking at its errors). The floors are the measured figures minus 2 points; the issue's
+// targets (90 %, 95 %, ECE <= 0.1) are below them.
+#[test]
+fn held_apart_instructions_meet_the_recorded_floors() {
+    let lines = read_labelled(&instructions("fresh.tsv")).unwrap();
+    let e = evaluate(&Resolver::new(), &lines);
+    // Print the per-label table either way, so a run shows it without --errors' detail.
+    println!("{}", e.to_text(false));
+    assert!(e.accuracy() >= 0.923, "top-1 {:.3}", e.accuracy());
+    assert!(e.unknown_rate() >= 0.963, "unknown {:.3}", e.unknown_rate());
+    assert!(e.ece <= 0.1, "ECE {:.3}", e.ece);
+}
+
 fn label(text: &str) -> Option<Affordance> {
     Resolver::new().resolve(text).label
 }
