@@ -148,7 +148,7 @@ impl Model {
     pub fn from_spec(spec: &str) -> Result<Model, SpecError> {
         let blind = |m: Arc<dyn AffordanceModel>| Ok(Model::Blind(m));
         match spec.trim() {
-            "oracle" => Ok(Model::Oracle(Arc::new(Resolver::new()))),
+            "oracle" => Ok(Model::Oracle(Arc::new(Resolver::configured()))),
             "uniform" => blind(Arc::new(Uniform)),
             "random" => blind(Arc::new(RandomScores)),
             "geometric" => blind(Arc::new(super::geometric::Geometric::new())),
@@ -307,7 +307,7 @@ impl AffordanceModel for RandomScores {
 
 /// The label an instruction asks for, if any (models resolve instructions the same way).
 pub fn resolved_label(instruction: &str) -> Option<Affordance> {
-    Resolver::new().resolve(instruction).label
+    Resolver::configured().resolve(instruction).label
 }
 
 #[cfg(test)]

@@ -103,7 +103,7 @@ impl OnnxModel {
         Ok(OnnxModel {
             path: path.to_path_buf(),
             metadata: ModelMetadata { name, version },
-            resolver: Resolver::new(),
+            resolver: Resolver::configured(),
             graph,
             plans: Mutex::new(HashMap::new()),
         })

@@ -60,15 +60,16 @@ pub enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
-    /// The default instruction resolver: time per instruction over a labelled file's texts
-    /// (one thread, the resolver built once).
+    /// The instruction resolver: time per instruction over a labelled file's texts (one
+    /// thread, the resolver built once; with --text-encoder, the semantic one, every text
+    /// embedded afresh).
     Resolve {
         /// The texts, one `label<TAB>text` per line.
         #[arg(long, default_value = "tests/data/instructions/tuning.tsv")]
         file: PathBuf,
-        /// Passes over the file.
-        #[arg(long, default_value_t = 50)]
-        passes: usize,
+        /// Passes over the file (default 50; 3 with a text encoder).
+        #[arg(long)]
+        passes: Option<usize>,
         /// Print as JSON.
         #[arg(long)]
         json: bool,
@@ -137,6 +138,8 @@ pub fn bench(c: BenchCommand, out: &mut String) -> anyhow::Result<()> {
                 .into_iter()
                 .map(|l| l.text)
                 .collect();
+            let semantic = crate::affordance::instruction::Resolver::configured().is_semantic();
+            let passes = passes.unwrap_or(if semantic { 3 } else { 50 });
             let b = bench::bench_resolve(&texts, passes)?;
             if json {
                 line(out, serde_json::to_string_pretty(&b)?);

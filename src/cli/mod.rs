@@ -31,6 +31,12 @@ pub struct Cli {
     /// folder and before graspbed's embedded assets (default: $GRASPBED_HOME).
     #[arg(long, global = true, value_name = "DIR")]
     pub assets: Option<PathBuf>,
+    /// A sentence-embedding model directory (a MiniLM-class BERT: config.json,
+    /// tokenizer.json, model.safetensors) that makes the instruction resolver semantic, for
+    /// every verb that resolves free text (default: $GRASPBED_TEXT_ENCODER). Needs the
+    /// `text-encoder` cargo feature; nothing is downloaded.
+    #[arg(long, global = true, value_name = "DIR")]
+    pub text_encoder: Option<PathBuf>,
     /// The verb.
     #[command(subcommand)]
     pub command: Command,
@@ -150,6 +156,7 @@ pub fn run(cli: Cli, out: &mut String) -> anyhow::Result<()> {
     if cli.assets.is_some() {
         crate::asset::locate::set_assets_dir(cli.assets.clone());
     }
+    configure_text_encoder(&cli)?;
     match cli.command {
         Command::Demo(a) => loop_verbs::demo(a, out),
         Command::Trial(a) => single::trial(a, out),
@@ -173,6 +180,61 @@ pub fn run(cli: Cli, out: &mut String) -> anyhow::Result<()> {
         Command::Annotate(a) => annotate::annotate(a, out),
         Command::Bench { command } => bench::bench(command, out),
     }
+}
+
+/// Sets up the process's instruction resolver from `--text-encoder` or
+/// $GRASPBED_TEXT_ENCODER (the flag wins). The verbs that resolve free text load the encoder
+/// here, once, so a bad directory is an error before any work; the others never load it.
+#[cfg(not(feature = "text-encoder"))]
+fn configure_text_encoder(cli: &Cli) -> anyhow::Result<()> {
+    use crate::affordance::instruction::{TEXT_ENCODER_ENV, text_encoder_from_env};
+    let what = if cli.text_encoder.is_some() {
+        "--text-encoder was given".to_string()
+    } else if text_encoder_from_env().is_some() {
+        format!("{TEXT_ENCODER_ENV} is set")
+    } else {
+        return Ok(());
+    };
+    anyhow::bail!(
+        "{what}, but graspbed was built without the text-encoder feature; rebuild with --features text-encoder"
+    )
+}
+
+/// [`configure_text_encoder`] with the feature: records the directory and, for the verbs
+/// that resolve free text, loads it now.
+#[cfg(feature = "text-encoder")]
+fn configure_text_encoder(cli: &Cli) -> anyhow::Result<()> {
+    use crate::affordance::instruction::{
+        Resolver, TEXT_ENCODER_ENV, set_text_encoder, text_encoder_from_env,
+    };
+    let given = cli.text_encoder.clone();
+    let from_env = given.is_none() && text_encoder_from_env().is_some();
+    if given.is_none() && !from_env {
+        return Ok(());
+    }
+    set_text_encoder(given);
+    let resolves_text = matches!(
+        cli.command,
+        Command::Demo(_)
+            | Command::Resolve(_)
+            | Command::Run(_)
+            | Command::Compare(_)
+            | Command::Clutter(_)
+            | Command::EvalAffordance(_)
+            | Command::Train(_)
+            | Command::Bench { .. }
+    );
+    if resolves_text {
+        Resolver::try_configured().map_err(|e| {
+            let source = if from_env {
+                format!(" (from {TEXT_ENCODER_ENV})")
+            } else {
+                String::new()
+            };
+            anyhow::anyhow!("{e}{source}")
+        })?;
+    }
+    Ok(())
 }
 
 /// Appends a line to a verb's output.

@@ -125,7 +125,7 @@ pub struct ResolveArgs {
 
 pub fn resolve(a: ResolveArgs, out: &mut String) -> anyhow::Result<()> {
     use crate::affordance::instruction::{Resolver, evaluate, fit_calibration, read_labelled};
-    let mut resolver = Resolver::new();
+    let mut resolver = Resolver::configured();
     if let Some(file) = &a.phrasings {
         resolver = resolver
             .with_phrasings_file(file)

@@ -370,7 +370,10 @@ pub struct ResolveBench {
     pub texts: usize,
     /// Passes over them.
     pub passes: usize,
-    /// Building the first default resolver (compiling its tables, once per process), ms.
+    /// The text encoder's directory, when the resolver had one.
+    pub encoder: Option<String>,
+    /// Building the first resolver (compiling its tables, once per process; with the
+    /// encoder, loading the model and embedding the exemplars), ms.
     pub build_ms: f64,
     /// Mean time per instruction over all passes, microseconds.
     pub mean_us: f64,
@@ -383,8 +386,12 @@ pub struct ResolveBench {
 impl ResolveBench {
     /// The figures in words, as `graspbed bench resolve` prints them for `file`.
     pub fn to_text(&self, file: &str) -> String {
+        let which = match &self.encoder {
+            Some(dir) => format!("with the text encoder {dir}"),
+            None => "cues only".to_string(),
+        };
         format!(
-            "resolver benchmark: {} texts of {file}, {} passes, one thread\n  build {:.2} ms; per instruction: mean {:.1} us, median {:.1} us, slowest text {:.1} us",
+            "resolver benchmark ({which}): {} texts of {file}, {} passes, one thread\n  build {:.2} ms; per instruction: mean {:.1} us, median {:.1} us, slowest text {:.1} us",
             self.texts, self.passes, self.build_ms, self.mean_us, self.median_us, self.max_us
         )
     }
@@ -460,30 +467,49 @@ pub fn bench_clutter(
 }
 
 /// Times [`crate::affordance::instruction::Resolver::resolve`] on `texts`, `passes` times
-/// each, on one thread; the resolver is built once, as every caller does.
+/// each, on one thread; the resolver ([`Resolver::configured`](crate::affordance::instruction::Resolver::configured):
+/// with the text encoder when one is configured) is built once, as every caller does. With the
+/// encoder, its embedding cache is emptied before every text, so each resolution embeds.
 pub fn bench_resolve(texts: &[String], passes: usize) -> anyhow::Result<ResolveBench> {
     use crate::affordance::instruction::Resolver;
     if texts.is_empty() || passes == 0 {
         anyhow::bail!("--passes must be at least 1 and the file must hold at least one text");
     }
     let start = Instant::now();
-    let resolver = Resolver::new();
-    let build_ms = start.elapsed().as_secs_f64() * 1e3;
+    let resolver = Resolver::configured();
+    #[allow(unused_mut)]
+    let mut build_ms = start.elapsed().as_secs_f64() * 1e3;
+    #[allow(unused_mut)]
+    let mut encoder = None;
+    #[cfg(feature = "text-encoder")]
+    if let Some(s) = resolver.semantic() {
+        // Loaded before the clock started (the CLI loads it first): report its own time.
+        build_ms = s.build_ms;
+        encoder = Some(s.encoder().dir().display().to_string());
+    }
+    let uncached = || {
+        #[cfg(feature = "text-encoder")]
+        if let Some(s) = resolver.semantic() {
+            s.clear_cache();
+        }
+    };
     let mut per_text = vec![0.0f64; texts.len()];
-    let start = Instant::now();
     for _ in 0..passes {
         for (t, text) in texts.iter().enumerate() {
+            uncached();
             let one = Instant::now();
             std::hint::black_box(resolver.resolve(std::hint::black_box(text)));
             per_text[t] += one.elapsed().as_secs_f64();
         }
     }
-    let total = start.elapsed().as_secs_f64();
+    // The sum of the timed calls alone (emptying the cache is not the resolver's time).
+    let total: f64 = per_text.iter().sum();
     let mut means: Vec<f64> = per_text.iter().map(|s| s / passes as f64 * 1e6).collect();
     means.sort_by(f64::total_cmp);
     Ok(ResolveBench {
         texts: texts.len(),
         passes,
+        encoder,
         build_ms,
         mean_us: total / (texts.len() * passes) as f64 * 1e6,
         median_us: means[means.len() / 2],

@@ -5,21 +5,36 @@
 //! action, part and goal words per label), [`lexicon`] (object names and the labels each
 //! affords), [`resolver`] (the decision, its confidence and `--explain`), [`eval`]
 //! (accuracy, reliability and calibration on a labelled file), [`paraphrase`] (the
-//! augmenter's fixed strings).
+//! augmenter's fixed strings); with the `text-encoder` feature, [`encoder`] (a MiniLM-class
+//! sentence embedder run by candle) and [`semantic`] (exemplar phrasings and their
+//! similarity), which the resolver adds to the cues.
 
 pub mod cues;
+#[cfg(feature = "text-encoder")]
+pub mod encoder;
 pub mod eval;
 pub mod lexicon;
 pub mod normalise;
 pub mod paraphrase;
 pub mod resolver;
+#[cfg(feature = "text-encoder")]
+pub mod semantic;
 
 pub use crate::asset::label::{template_answer, template_question};
+#[cfg(feature = "text-encoder")]
+pub use encoder::{EncoderError, TextEncoder};
 pub use eval::{
     Evaluation, InstructionFileError, LabelledLine, evaluate, fit_calibration, read_labelled,
 };
 pub use paraphrase::{Augmenter, paraphrases};
-pub use resolver::{Alternative, CALIBRATION, Calibration, Explanation, Resolution, Resolver};
+#[cfg(feature = "text-encoder")]
+pub use resolver::set_text_encoder;
+pub use resolver::{
+    Alternative, CALIBRATION, Calibration, ENCODER_CALIBRATION, Explanation, Resolution, Resolver,
+    TEXT_ENCODER_ENV, text_encoder_from_env,
+};
+#[cfg(feature = "text-encoder")]
+pub use semantic::Semantic;
 
 #[cfg(test)]
 mod tests {

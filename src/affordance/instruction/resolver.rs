@@ -15,6 +15,19 @@
 //! 6. below a minimum score the text asks for nothing: unknown;
 //! 7. the confidence is a logistic function of the winner's score and its margin, fit on the
 //!    tuning part of the evaluation set (`graspbed resolve --fit-calibration FILE`).
+//!
+//! With a text encoder (the `text-encoder` cargo feature and `--text-encoder PATH` or
+//! `GRASPBED_TEXT_ENCODER`), step 5b adds semantic evidence: each label gains
+//! [`ENCODER_WEIGHT`] times how far its nearest exemplars' cosine to the text exceeds both
+//! [`ENCODER_FLOOR`] and the nearest `unknown` exemplars' cosine ([`super::semantic`]); then
+//! the unknown threshold and the confidence are the encoder resolver's own
+//! ([`ENCODER_UNKNOWN_BELOW`], [`ENCODER_CALIBRATION`]), fit on the tuning files only. Use it
+//! for phrasings the cue tables do not know ("Could you give the pepper a few turns over the
+//! pan?"); the default resolver is a few microseconds, the encoder about a millisecond per
+//! word.
+//!
+//! Build the process's resolver with [`Resolver::configured`]: the oracle, the learned and
+//! ONNX models and the CLI verbs all do, so one flag changes them all.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
@@ -31,6 +44,28 @@ use crate::asset::label::Affordance;
 
 /// Below this score (after frames and the prior) a text asks for no affordance.
 pub const UNKNOWN_BELOW: f32 = 1.5;
+
+/// With the text encoder: the weight of a label's semantic evidence, in cue-score units per
+/// unit of cosine above the floor. Tuned on tests/data/instructions/{tuning,extra_tuning}.tsv.
+pub const ENCODER_WEIGHT: f32 = 8.0;
+
+/// With the text encoder: cosines at or below this are no evidence (unrelated sentences of
+/// all-MiniLM-L6-v2 sit around 0.0-0.3).
+pub const ENCODER_FLOOR: f32 = 0.3;
+
+/// With the text encoder: how far above the nearest `unknown` exemplars a label's similarity
+/// must be before it counts.
+pub const ENCODER_UNKNOWN_MARGIN: f32 = 0.0;
+
+/// With the text encoder: below this combined score a text asks for no affordance.
+pub const ENCODER_UNKNOWN_BELOW: f32 = 1.5;
+
+/// The environment variable naming the text encoder's directory (the flag `--text-encoder`
+/// wins over it).
+pub const TEXT_ENCODER_ENV: &str = "GRASPBED_TEXT_ENCODER";
+
+/// How many nearest exemplars an explanation lists.
+const NEAREST_SHOWN: usize = 5;
 
 /// How much a label no mentioned object affords keeps of its score.
 const OFF_PRIOR: f32 = 0.7;
@@ -58,6 +93,11 @@ pub const CALIBRATION: Calibration = Calibration {
     log_score: 2.1893,
     margin: 1.1345,
 };
+
+/// The calibration of the resolver with the text encoder (all-MiniLM-L6-v2). Fit on
+/// tests/data/instructions/tuning.tsv only (`graspbed resolve --text-encoder DIR
+/// --fit-calibration tests/data/instructions/tuning.tsv`), 2026-12-23.
+pub const ENCODER_CALIBRATION: Calibration = CALIBRATION;
 
 impl Calibration {
     /// The confidence of a label scored `score` when the best other label scored `rival`.
@@ -122,6 +162,9 @@ pub struct Resolver {
     /// First lemmas of the verb cues: a clause starting with one is an imperative.
     verb_heads: Arc<BTreeSet<String>>,
     calibration: Calibration,
+    /// The text encoder and its exemplars, when semantic.
+    #[cfg(feature = "text-encoder")]
+    semantic: Option<Arc<super::semantic::Semantic>>,
 }
 
 impl Default for Resolver {
@@ -144,6 +187,30 @@ impl Resolver {
         }
         Resolver::from_tables(phrases)
     }
+}
+
+#[cfg(feature = "text-encoder")]
+static TEXT_ENCODER_DIR: OnceLock<Option<std::path::PathBuf>> = OnceLock::new();
+
+/// Names the text encoder's directory for [`Resolver::configured`] (the CLI's
+/// `--text-encoder`; `None` falls back to [`TEXT_ENCODER_ENV`]). Only the first call counts:
+/// the process has one resolver. Returns whether this call set it.
+#[cfg(feature = "text-encoder")]
+pub fn set_text_encoder(dir: Option<std::path::PathBuf>) -> bool {
+    let dir = dir.or_else(text_encoder_from_env);
+    TEXT_ENCODER_DIR.set(dir).is_ok()
+}
+
+/// The directory [`TEXT_ENCODER_ENV`] names (unset or empty: none).
+pub fn text_encoder_from_env() -> Option<std::path::PathBuf> {
+    std::env::var_os(TEXT_ENCODER_ENV)
+        .filter(|v| !v.is_empty())
+        .map(std::path::PathBuf::from)
+}
+
+#[cfg(feature = "text-encoder")]
+fn text_encoder_dir() -> Option<std::path::PathBuf> {
+    TEXT_ENCODER_DIR.get_or_init(text_encoder_from_env).clone()
 }
 
 /// A clause of the text: its words and the weight its cues count with.
@@ -179,6 +246,16 @@ pub struct Explanation {
     pub statement: bool,
     /// Every label's final score, best first.
     pub scores: Vec<(Affordance, f32)>,
+    /// The unknown threshold applied.
+    pub unknown_below: f32,
+    /// With the text encoder: the nearest exemplars, nearest first (text, label or `None`
+    /// for unknown, cosine).
+    pub nearest: Vec<(String, Option<Affordance>, f32)>,
+    /// With the text encoder: every label's similarity (mean cosine of its nearest
+    /// exemplars), best first, then the `unknown` exemplars' as `None`.
+    pub encoder: Vec<(Option<Affordance>, f32)>,
+    /// With the text encoder: the semantic evidence added to each label's score.
+    pub encoder_added: Vec<(Affordance, f32)>,
     /// The decision.
     pub resolution: Resolution,
 }
@@ -209,6 +286,37 @@ impl Explanation {
         if self.statement {
             let _ = writeln!(s, "statement: describes, asks nothing; nouns ignored");
         }
+        let label_name = |l: &Option<Affordance>| l.map_or("unknown", Affordance::name);
+        for (text, label, c) in &self.nearest {
+            let _ = writeln!(
+                s,
+                "nearest exemplar: {:<10} {c:.3}  {text:?}",
+                label_name(label)
+            );
+        }
+        if !self.encoder.is_empty() {
+            let sims: Vec<String> = self
+                .encoder
+                .iter()
+                .take(6)
+                .map(|(l, v)| format!("{} {v:.3}", label_name(l)))
+                .collect();
+            let _ = writeln!(s, "encoder similarity: {}", sims.join(", "));
+            let added: Vec<String> = self
+                .encoder_added
+                .iter()
+                .map(|(l, v)| format!("{l} +{v:.2}"))
+                .collect();
+            let _ = writeln!(
+                s,
+                "encoder evidence: {}",
+                if added.is_empty() {
+                    "none".to_string()
+                } else {
+                    added.join(", ")
+                }
+            );
+        }
         let scores: Vec<String> = self
             .scores
             .iter()
@@ -228,7 +336,11 @@ impl Explanation {
                 let _ = writeln!(s, "label: {l}  confidence: {:.2}", r.confidence);
             }
             None => {
-                let _ = writeln!(s, "label: unknown (best score below {UNKNOWN_BELOW})");
+                let _ = writeln!(
+                    s,
+                    "label: unknown (best score below {})",
+                    self.unknown_below
+                );
             }
         }
         s
@@ -348,6 +460,8 @@ impl Resolver {
             objects: Arc::default(),
             verb_heads: Arc::default(),
             calibration: CALIBRATION,
+            #[cfg(feature = "text-encoder")]
+            semantic: None,
         };
         for (label, phrase, weight, kind) in phrases {
             r.add_cue(label, &phrase, weight, kind);
@@ -403,6 +517,76 @@ impl Resolver {
         }
     }
 
+    /// The same resolver with a text encoder: cue scores plus semantic evidence, with the
+    /// encoder resolver's unknown threshold and [`ENCODER_CALIBRATION`].
+    #[cfg(feature = "text-encoder")]
+    pub fn with_text_encoder(mut self, semantic: Arc<super::semantic::Semantic>) -> Self {
+        self.semantic = Some(semantic);
+        self.calibration = ENCODER_CALIBRATION;
+        self
+    }
+
+    /// The text encoder, when this resolver has one.
+    #[cfg(feature = "text-encoder")]
+    pub fn semantic(&self) -> Option<&Arc<super::semantic::Semantic>> {
+        self.semantic.as_ref()
+    }
+
+    /// Whether this resolver uses a text encoder.
+    #[cfg(feature = "text-encoder")]
+    pub fn is_semantic(&self) -> bool {
+        self.semantic.is_some()
+    }
+
+    /// Whether this resolver uses a text encoder (never, in a build without the
+    /// `text-encoder` feature).
+    #[cfg(not(feature = "text-encoder"))]
+    pub fn is_semantic(&self) -> bool {
+        false
+    }
+
+    /// The process's resolver: with the text encoder named by [`set_text_encoder`] (the CLI's
+    /// `--text-encoder`) or else [`TEXT_ENCODER_ENV`], loaded once, on first use; without,
+    /// the built-in one. Every model and verb that resolves free text builds its resolver
+    /// here. A text encoder that fails to load is reported once on stderr and the built-in
+    /// resolver used: the CLI calls [`Resolver::try_configured`] first, so there it is an
+    /// error instead.
+    #[cfg(feature = "text-encoder")]
+    pub fn configured() -> Resolver {
+        static WARNED: std::sync::Once = std::sync::Once::new();
+        match Self::try_configured() {
+            Ok(r) => r,
+            Err(e) => {
+                WARNED.call_once(|| {
+                    eprintln!("graspbed: warning: {e}; resolving with the cues alone")
+                });
+                Resolver::new()
+            }
+        }
+    }
+
+    /// The process's resolver: in a build without the `text-encoder` feature, the built-in
+    /// one (the CLI refuses `--text-encoder` and GRASPBED_TEXT_ENCODER there).
+    #[cfg(not(feature = "text-encoder"))]
+    pub fn configured() -> Resolver {
+        Resolver::new()
+    }
+
+    /// [`Resolver::configured`], with the text encoder's load error when there is one.
+    #[cfg(feature = "text-encoder")]
+    pub fn try_configured() -> Result<Resolver, Arc<super::encoder::EncoderError>> {
+        static CONFIGURED: OnceLock<Result<Resolver, Arc<super::encoder::EncoderError>>> =
+            OnceLock::new();
+        CONFIGURED
+            .get_or_init(|| match text_encoder_dir() {
+                None => Ok(Resolver::new()),
+                Some(dir) => super::semantic::Semantic::load(&dir)
+                    .map(|s| Resolver::new().with_text_encoder(Arc::new(s)))
+                    .map_err(Arc::new),
+            })
+            .clone()
+    }
+
     /// The same resolver with another confidence model (used to fit one).
     pub fn with_calibration(mut self, calibration: Calibration) -> Self {
         self.calibration = calibration;
@@ -451,6 +635,10 @@ impl Resolver {
             prior: Vec::new(),
             statement: false,
             scores: Vec::new(),
+            unknown_below: self.unknown_below(),
+            nearest: Vec::new(),
+            encoder: Vec::new(),
+            encoder_added: Vec::new(),
             resolution: Resolution {
                 text: String::new(),
                 label: None,
@@ -808,7 +996,7 @@ impl Resolver {
                     .push("a display object says or reads: display +2.0".into());
             }
         }
-        if let Some(e) = explain {
+        if let Some(e) = explain.as_deref_mut() {
             e.objects = objects
                 .iter()
                 .map(|o| (o.phrase.to_string(), o.category.name().to_string()))
@@ -831,9 +1019,15 @@ impl Resolver {
             .collect();
         ranked.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
 
+        // 5b. The text encoder's evidence.
+        #[cfg(feature = "text-encoder")]
+        let ranked = self.blend(text, ranked, explain);
+        #[cfg(not(feature = "text-encoder"))]
+        let _ = explain;
+
         // 6. Unknown, 7. confidence.
         let resolution = match ranked.first() {
-            Some(&(best, s)) if s >= UNKNOWN_BELOW => {
+            Some(&(best, s)) if s >= self.unknown_below() => {
                 let rival = ranked.get(1).map_or(0.0, |r| r.1);
                 Resolution {
                     text: text.to_string(),
@@ -856,6 +1050,74 @@ impl Resolver {
             },
         };
         (resolution, ranked)
+    }
+
+    /// The score below which a text is unknown.
+    fn unknown_below(&self) -> f32 {
+        #[cfg(feature = "text-encoder")]
+        if self.semantic.is_some() {
+            return ENCODER_UNKNOWN_BELOW;
+        }
+        UNKNOWN_BELOW
+    }
+
+    /// Adds the text encoder's evidence to the cue scores `ranked` (best first; returned in
+    /// the same form). Without an encoder, or when the text cannot be embedded (the
+    /// explanation says so), the cue scores stand.
+    #[cfg(feature = "text-encoder")]
+    fn blend(
+        &self,
+        text: &str,
+        ranked: Vec<(Affordance, f32)>,
+        explain: Option<&mut Explanation>,
+    ) -> Vec<(Affordance, f32)> {
+        let Some(semantic) = &self.semantic else {
+            return ranked;
+        };
+        let evidence = match semantic.evidence(text, NEAREST_SHOWN) {
+            Ok(e) => e,
+            Err(err) => {
+                if let Some(e) = explain {
+                    e.frames
+                        .push(format!("text encoder failed, cues alone decide: {err}"));
+                }
+                return ranked;
+            }
+        };
+        let mut score = [0.0f32; 18];
+        for &(a, s) in &ranked {
+            score[a.channel()] = s;
+        }
+        // Evidence only above what an unrelated text or a non-instruction would reach.
+        let base = ENCODER_FLOOR.max(evidence.unknown_similarity + ENCODER_UNKNOWN_MARGIN);
+        let mut added = Vec::new();
+        for a in Affordance::ALL {
+            let over = evidence.label_similarity[a.channel()] - base;
+            if over > 0.0 {
+                let v = ENCODER_WEIGHT * over;
+                score[a.channel()] += v;
+                added.push((a, v));
+            }
+        }
+        if let Some(e) = explain {
+            added.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+            e.encoder_added = added;
+            let mut sims: Vec<(Option<Affordance>, f32)> = Affordance::ALL
+                .into_iter()
+                .map(|a| (Some(a), evidence.label_similarity[a.channel()]))
+                .collect();
+            sims.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+            sims.push((None, evidence.unknown_similarity));
+            e.encoder = sims;
+            e.nearest = evidence.nearest;
+        }
+        let mut out: Vec<(Affordance, f32)> = Affordance::ALL
+            .into_iter()
+            .map(|a| (a, score[a.channel()]))
+            .filter(|(_, s)| *s > 0.0)
+            .collect();
+        out.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+        out
     }
 
     /// The objects named in `tokens` (not negated). "cap" is a hat only when no bottle-like

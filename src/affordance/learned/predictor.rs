@@ -29,7 +29,7 @@ impl Learned {
         Learned {
             network,
             info,
-            resolver: Resolver::new(),
+            resolver: Resolver::configured(),
         }
     }
 
