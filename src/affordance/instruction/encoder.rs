@@ -9,9 +9,9 @@
 
 use std::path::{Path, PathBuf};
 
-use candle_core::{DType, Device, Tensor};
-use candle_nn::VarBuilder;
-use candle_transformers::models::bert::{BertModel, Config};
+use candle_core::{DType, Device, Module, Tensor};
+use candle_nn::{Embedding, LayerNorm, Linear, VarBuilder, embedding, layer_norm, linear};
+use serde::Deserialize;
 use tokenizers::Tokenizer;
 
 /// Sequences are cut at this many tokens (all-MiniLM-L6-v2 was trained at 256; instructions
@@ -66,11 +66,134 @@ pub enum EncoderError {
     },
 }
 
+/// The fields of a Hugging Face BERT `config.json` the encoder reads.
+#[derive(Clone, Debug, Deserialize)]
+struct Config {
+    #[serde(default)]
+    model_type: Option<String>,
+    vocab_size: usize,
+    hidden_size: usize,
+    num_hidden_layers: usize,
+    num_attention_heads: usize,
+    intermediate_size: usize,
+    #[serde(default = "gelu")]
+    hidden_act: String,
+    max_position_embeddings: usize,
+    #[serde(default = "two")]
+    type_vocab_size: usize,
+    #[serde(default = "eps")]
+    layer_norm_eps: f64,
+}
+
+fn gelu() -> String {
+    "gelu".into()
+}
+fn two() -> usize {
+    2
+}
+fn eps() -> f64 {
+    1e-12
+}
+
+/// One transformer layer of BERT (post-norm).
+struct Layer {
+    query: Linear,
+    key: Linear,
+    value: Linear,
+    attention_out: Linear,
+    attention_norm: LayerNorm,
+    intermediate: Linear,
+    out: Linear,
+    out_norm: LayerNorm,
+}
+
+/// BERT's encoder on candle-nn's layers: the tensor names of Hugging Face's `BertModel`
+/// (optionally under `bert.`), one unpadded sequence at a time, so no attention mask.
+struct Bert {
+    words: Embedding,
+    positions: Embedding,
+    types: Embedding,
+    embedding_norm: LayerNorm,
+    layers: Vec<Layer>,
+    heads: usize,
+}
+
+impl Bert {
+    fn load(vb: VarBuilder, c: &Config) -> candle_core::Result<Bert> {
+        let vb = if vb.contains_tensor("bert.embeddings.word_embeddings.weight") {
+            vb.pp("bert")
+        } else {
+            vb
+        };
+        let h = c.hidden_size;
+        let e = vb.pp("embeddings");
+        let norm = |vb: VarBuilder| layer_norm(h, c.layer_norm_eps, vb.pp("LayerNorm"));
+        let mut layers = Vec::with_capacity(c.num_hidden_layers);
+        for i in 0..c.num_hidden_layers {
+            let l = vb.pp(format!("encoder.layer.{i}"));
+            let a = l.pp("attention");
+            layers.push(Layer {
+                query: linear(h, h, a.pp("self.query"))?,
+                key: linear(h, h, a.pp("self.key"))?,
+                value: linear(h, h, a.pp("self.value"))?,
+                attention_out: linear(h, h, a.pp("output.dense"))?,
+                attention_norm: norm(a.pp("output"))?,
+                intermediate: linear(h, c.intermediate_size, l.pp("intermediate.dense"))?,
+                out: linear(c.intermediate_size, h, l.pp("output.dense"))?,
+                out_norm: norm(l.pp("output"))?,
+            });
+        }
+        Ok(Bert {
+            words: embedding(c.vocab_size, h, e.pp("word_embeddings"))?,
+            positions: embedding(c.max_position_embeddings, h, e.pp("position_embeddings"))?,
+            types: embedding(c.type_vocab_size, h, e.pp("token_type_embeddings"))?,
+            embedding_norm: norm(e.clone())?,
+            layers,
+            heads: c.num_attention_heads,
+        })
+    }
+
+    /// The last hidden states of one sequence, `[tokens, hidden]`.
+    fn forward(&self, ids: &[u32]) -> candle_core::Result<Tensor> {
+        let n = ids.len();
+        let dev = Device::Cpu;
+        let ids = Tensor::new(ids, &dev)?;
+        let positions = Tensor::arange(0u32, n as u32, &dev)?;
+        let types = Tensor::zeros(n, DType::U32, &dev)?;
+        let x = ((self.words.forward(&ids)? + self.positions.forward(&positions)?)?
+            + self.types.forward(&types)?)?;
+        let mut x = self.embedding_norm.forward(&x)?;
+        let (_, h) = x.dims2()?;
+        let d = h / self.heads;
+        let scale = 1.0 / (d as f64).sqrt();
+        for l in &self.layers {
+            // [tokens, hidden] -> [heads, tokens, head_dim]
+            let split = |t: Tensor| t.reshape((n, self.heads, d))?.transpose(0, 1)?.contiguous();
+            let q = split(l.query.forward(&x)?)?;
+            let k = split(l.key.forward(&x)?)?;
+            let v = split(l.value.forward(&x)?)?;
+            let scores = (q.matmul(&k.t()?.contiguous()?)? * scale)?;
+            let weights = candle_nn::ops::softmax_last_dim(&scores)?;
+            let context = weights
+                .matmul(&v)?
+                .transpose(0, 1)?
+                .contiguous()?
+                .reshape((n, h))?;
+            let a = l
+                .attention_norm
+                .forward(&(l.attention_out.forward(&context)? + &x)?)?;
+            let i = l.intermediate.forward(&a)?.gelu_erf()?;
+            x = l.out_norm.forward(&(l.out.forward(&i)? + &a)?)?;
+        }
+        Ok(x)
+    }
+}
+
 /// A sentence embedder. Deterministic: each text is embedded on its own (no padding, one
 /// shape per text), so the same text always gives the bit-identical embedding.
 pub struct TextEncoder {
     dir: PathBuf,
-    model: BertModel,
+    model: Bert,
     tokenizer: Tokenizer,
     dim: usize,
 }
@@ -114,6 +237,17 @@ impl TextEncoder {
             )));
         }
         let config: Config = serde_json::from_value(raw).map_err(|e| config_err(e.to_string()))?;
+        if config.model_type.as_deref() != Some("bert") {
+            return Err(config_err(
+                "no model_type \"bert\"; only BERT (MiniLM-class) encoders are supported".into(),
+            ));
+        }
+        if !matches!(config.hidden_act.as_str(), "gelu" | "gelu_python") {
+            return Err(config_err(format!(
+                "hidden_act {:?}: only \"gelu\" is supported",
+                config.hidden_act
+            )));
+        }
         if config.hidden_size == 0 || config.num_attention_heads == 0 {
             return Err(config_err(
                 "hidden_size and num_attention_heads must be > 0".into(),
@@ -151,7 +285,7 @@ impl TextEncoder {
         // Buffered, not memory-mapped: no unsafe, and the file may change after loading.
         let vb = VarBuilder::from_buffered_safetensors(weights, DType::F32, &device)
             .map_err(|e| weights_err(e.to_string()))?;
-        let model = BertModel::load(vb, &config).map_err(|e| weights_err(e.to_string()))?;
+        let model = Bert::load(vb, &config).map_err(|e| weights_err(e.to_string()))?;
         let encoder = TextEncoder {
             dir: dir.to_path_buf(),
             model,
@@ -196,14 +330,9 @@ impl TextEncoder {
             return Err(fail("the tokenizer gave no tokens".into()));
         }
         let run = || -> candle_core::Result<Vec<f32>> {
-            let n = ids.len();
-            let input = Tensor::new(ids, &Device::Cpu)?.unsqueeze(0)?;
-            let types = input.zeros_like()?;
-            let mask = input.ones_like()?;
-            let hidden = self.model.forward(&input, &types, Some(&mask))?;
+            let hidden = self.model.forward(ids)?;
             // Mean pooling over the tokens (all attended: no padding), then unit length.
-            let pooled = (hidden.sum(1)? / n as f64)?.squeeze(0)?;
-            pooled.to_vec1::<f32>()
+            hidden.mean(0)?.to_vec1::<f32>()
         };
         let mut v = run().map_err(|e| fail(e.to_string()))?;
         let norm = v.iter().map(|x| x * x).sum::<f32>().sqrt();

@@ -46,8 +46,11 @@ use crate::asset::label::Affordance;
 pub const UNKNOWN_BELOW: f32 = 1.5;
 
 /// With the text encoder: the weight of a label's semantic evidence, in cue-score units per
-/// unit of cosine above the floor. Tuned on tests/data/instructions/{tuning,extra_tuning}.tsv.
-pub const ENCODER_WEIGHT: f32 = 8.0;
+/// unit of cosine above the floor. This and the next three were chosen together by a grid
+/// search on tests/data/instructions/{tuning,extra_tuning}.tsv (and their one-word-dropped
+/// variants) only: top-1 there 100 % and 98.9 % (cues alone 100 % and 98.7 %), unknowns
+/// 100 % and 96.2 % (cues alone 100 % and 98.1 %), dropped-word variants 84.2 % (82.3 %).
+pub const ENCODER_WEIGHT: f32 = 4.0;
 
 /// With the text encoder: cosines at or below this are no evidence (unrelated sentences of
 /// all-MiniLM-L6-v2 sit around 0.0-0.3).
@@ -58,7 +61,7 @@ pub const ENCODER_FLOOR: f32 = 0.3;
 pub const ENCODER_UNKNOWN_MARGIN: f32 = 0.0;
 
 /// With the text encoder: below this combined score a text asks for no affordance.
-pub const ENCODER_UNKNOWN_BELOW: f32 = 1.5;
+pub const ENCODER_UNKNOWN_BELOW: f32 = 1.25;
 
 /// The environment variable naming the text encoder's directory (the flag `--text-encoder`
 /// wins over it).
@@ -95,9 +98,14 @@ pub const CALIBRATION: Calibration = Calibration {
 };
 
 /// The calibration of the resolver with the text encoder (all-MiniLM-L6-v2). Fit on
-/// tests/data/instructions/tuning.tsv only (`graspbed resolve --text-encoder DIR
-/// --fit-calibration tests/data/instructions/tuning.tsv`), 2026-12-23.
-pub const ENCODER_CALIBRATION: Calibration = CALIBRATION;
+/// tests/data/instructions/tuning.tsv only, 2026-12-23, by the same fit as
+/// [`super::fit_calibration`] (each line and its one-word-dropped variants; `graspbed resolve
+/// --text-encoder DIR --fit-calibration tests/data/instructions/tuning.tsv` refits it).
+pub const ENCODER_CALIBRATION: Calibration = Calibration {
+    bias: 0.0784,
+    log_score: 2.1913,
+    margin: 1.2921,
+};
 
 impl Calibration {
     /// The confidence of a label scored `score` when the best other label scored `rival`.
