@@ -138,8 +138,6 @@ pub fn bench(c: BenchCommand, out: &mut String) -> anyhow::Result<()> {
                 .into_iter()
                 .map(|l| l.text)
                 .collect();
-            let semantic = crate::affordance::instruction::Resolver::configured().is_semantic();
-            let passes = passes.unwrap_or(if semantic { 3 } else { 50 });
             let b = bench::bench_resolve(&texts, passes)?;
             if json {
                 line(out, serde_json::to_string_pretty(&b)?);

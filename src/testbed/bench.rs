@@ -470,13 +470,16 @@ pub fn bench_clutter(
 /// each, on one thread; the resolver ([`Resolver::configured`](crate::affordance::instruction::Resolver::configured):
 /// with the text encoder when one is configured) is built once, as every caller does. With the
 /// encoder, its embedding cache is emptied before every text, so each resolution embeds.
-pub fn bench_resolve(texts: &[String], passes: usize) -> anyhow::Result<ResolveBench> {
+///
+/// `passes` defaults to 50, or 3 with the text encoder (each embedding takes milliseconds).
+pub fn bench_resolve(texts: &[String], passes: Option<usize>) -> anyhow::Result<ResolveBench> {
     use crate::affordance::instruction::Resolver;
+    let start = Instant::now();
+    let resolver = Resolver::configured();
+    let passes = passes.unwrap_or(if resolver.is_semantic() { 3 } else { 50 });
     if texts.is_empty() || passes == 0 {
         anyhow::bail!("--passes must be at least 1 and the file must hold at least one text");
     }
-    let start = Instant::now();
-    let resolver = Resolver::configured();
     #[allow(unused_mut)]
     let mut build_ms = start.elapsed().as_secs_f64() * 1e3;
     #[allow(unused_mut)]

@@ -68,6 +68,7 @@ pub const ENCODER_UNKNOWN_BELOW: f32 = 1.25;
 pub const TEXT_ENCODER_ENV: &str = "GRASPBED_TEXT_ENCODER";
 
 /// How many nearest exemplars an explanation lists.
+#[cfg(feature = "text-encoder")]
 const NEAREST_SHOWN: usize = 5;
 
 /// How much a label no mentioned object affords keeps of its score.
