@@ -11,7 +11,7 @@ use super::progress::Bar;
 use crate::affordance::metrics::IouThresholds;
 use crate::asset::pose::Triple;
 use crate::asset::{Affordance, Want, arg_path};
-use crate::data::dataset::{GenOptions, Part, Split};
+use crate::data::dataset::{Format, GenOptions, Part, Split};
 use crate::sensor::DepthNoise;
 use crate::shard::Shard;
 
@@ -108,6 +108,10 @@ pub struct GenArgs {
     /// Image height, pixels.
     #[arg(long, default_value_t = 240)]
     height: u32,
+    /// Dataset layout: affordancenet (3D AffordanceNet's pickles and PAVLM's JSONL), laso
+    /// or openad (docs/dataset.md).
+    #[arg(long, default_value = "affordancenet")]
+    format: Format,
 }
 
 pub fn gen_dataset(a: GenArgs, out: &mut String) -> anyhow::Result<()> {
@@ -125,6 +129,7 @@ pub fn gen_dataset(a: GenArgs, out: &mut String) -> anyhow::Result<()> {
         shard,
         width: a.width,
         height: a.height,
+        format: a.format,
         ..GenOptions::default()
     };
     let report = crate::data::dataset::generate(&options, &Bar::new("samples"))?;
@@ -151,11 +156,17 @@ pub struct GenMergeArgs {
     /// Output folder (default: the first shard folder).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Dataset layout: affordancenet, laso or openad (as `gen --format`).
+    #[arg(long, default_value = "affordancenet")]
+    format: Format,
+    /// The shards' `gen --seed`: seeds what a layout draws (LASO's question order).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
 }
 
 pub fn gen_merge(a: GenMergeArgs, out: &mut String) -> anyhow::Result<()> {
     let target = a.out.unwrap_or_else(|| a.dirs[0].clone());
-    crate::data::dataset::merge(&target, &a.dirs)?;
+    crate::data::dataset::merge(&target, &a.dirs, a.format, a.seed)?;
     line(
         out,
         format!(

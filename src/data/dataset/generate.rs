@@ -12,6 +12,7 @@ use rapier3d::math::{Pose, Vector};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use super::format::Format;
 use super::layout::{InstanceMeta, sample_path};
 use super::merge::merge;
 use super::split::{Part, Split, assign_parts};
@@ -63,6 +64,8 @@ pub struct GenOptions {
     /// job panic and check that the run records it and goes on.
     #[doc(hidden)]
     pub on_pose_job: Option<fn(&str, usize)>,
+    /// The layout the merge writes (an unsharded run merges at its end).
+    pub format: Format,
 }
 
 impl Default for GenOptions {
@@ -83,6 +86,7 @@ impl Default for GenOptions {
             cap: ViewCap::default(),
             min_object_pixels: 64,
             on_pose_job: None,
+            format: Format::default(),
         }
     }
 }
@@ -501,7 +505,12 @@ pub fn generate(options: &GenOptions, progress: &dyn Progress) -> Result<GenRepo
         },
     };
     if options.shard.count == 1 {
-        merge(&options.out, std::slice::from_ref(&options.out))?;
+        merge(
+            &options.out,
+            std::slice::from_ref(&options.out),
+            options.format,
+            options.seed,
+        )?;
     }
     Ok(report)
 }

@@ -1,20 +1,19 @@
 //! The merge stage of `graspbed gen` and `gen-merge`: the samples of one or more shard
-//! folders gathered into the pickles and JSONL files the benchmarks' loaders read.
+//! folders gathered once ([`Gathered`]) and laid out by the chosen [`Format`]'s writer.
 
 use std::path::{Path, PathBuf};
 
+use super::format::{Format, Gathered, GatheredShape};
 use super::generate::GenError;
 use super::layout::InstanceMeta;
 use super::read::{LoadedSample, read_part};
 use super::split::Part;
-use crate::sensor::io::{PartialRecord, ShapeRecord};
-use crate::sensor::{PointCloud, io};
 
-/// Gathers the samples of shard folders `dirs` into the dataset files in `out`:
-/// `full_shape_{train,val,test}_data.pkl`, `partial_{train,val,test}_data.pkl` (3D
-/// AffordanceNet's layout) and `pavlm_{train,val,test}.jsonl`. The result depends only on the
-/// samples, not on how they were sharded.
-pub fn merge(out: &Path, dirs: &[PathBuf]) -> Result<(), GenError> {
+/// Gathers the samples of shard folders `dirs` into `out` (copying shards' samples there)
+/// and writes `format`'s dataset files; `seed` seeds what a layout draws (LASO's question
+/// order) and should be `gen`'s. The result depends only on the samples and the seed, not
+/// on how they were sharded.
+pub fn merge(out: &Path, dirs: &[PathBuf], format: Format, seed: u64) -> Result<(), GenError> {
     use std::collections::BTreeMap;
     // shape id -> (meta, samples)
     let mut shapes: BTreeMap<String, (InstanceMeta, Vec<LoadedSample>)> = BTreeMap::new();
@@ -41,49 +40,24 @@ pub fn merge(out: &Path, dirs: &[PathBuf]) -> Result<(), GenError> {
         path: out.to_path_buf(),
         message: e.to_string(),
     })?;
-    for part in Part::ALL {
-        let in_part: Vec<_> = shapes.values().filter(|(m, _)| m.part == part).collect();
-        let full: Vec<ShapeRecord> = in_part
-            .iter()
-            .filter_map(|(m, s)| {
-                s.iter().find(|x| x.view_id.is_none()).map(|x| ShapeRecord {
-                    shape_id: &m.shape_id,
-                    category: m.category,
-                    cloud: &x.cloud,
-                })
+    let gathered = Gathered {
+        shapes: shapes
+            .into_values()
+            .map(|(meta, samples)| {
+                let mut full = None;
+                let mut views = Vec::new();
+                for s in samples {
+                    match s.view_id {
+                        None => full = full.or(Some(s.cloud)),
+                        Some(v) => views.push((v, s.cloud)),
+                    }
+                }
+                views.sort_by(|a, b| a.0.cmp(&b.0));
+                GatheredShape { meta, full, views }
             })
-            .collect();
-        let mut partial: Vec<PartialRecord> = Vec::new();
-        let mut rows = Vec::new();
-        for (m, s) in &in_part {
-            let mut views: Vec<(String, &PointCloud)> = s
-                .iter()
-                .filter_map(|x| x.view_id.clone().map(|v| (v, &x.cloud)))
-                .collect();
-            views.sort_by(|a, b| a.0.cmp(&b.0));
-            for (view_id, _) in &views {
-                let npz = format!("samples/{}/{}/view_{view_id}.npz", part.name(), m.shape_id);
-                rows.extend(io::InstructionRow::for_sample(m.category, &npz));
-            }
-            if !views.is_empty() {
-                partial.push(PartialRecord {
-                    shape_id: &m.shape_id,
-                    category: m.category,
-                    views,
-                });
-            }
-        }
-        io::write_full_shape_pkl(
-            &out.join(format!("full_shape_{}_data.pkl", part.name())),
-            &full,
-        )?;
-        io::write_partial_pkl(
-            &out.join(format!("partial_{}_data.pkl", part.name())),
-            &partial,
-        )?;
-        io::write_jsonl(&out.join(format!("pavlm_{}.jsonl", part.name())), &rows)?;
-    }
-    Ok(())
+            .collect(),
+    };
+    format.write(out, &gathered, seed)
 }
 
 fn same_folder(a: &Path, b: &Path) -> bool {

@@ -6,10 +6,11 @@
 //! views from cameras on a sphere cap; each sample is one NPZ under `samples/`, written
 //! atomically and skipped when it already exists, so a killed run resumes where it stopped.
 //! **Merge**: the NPZs of one or more shard folders are gathered into the pickles and JSONL
-//! files that 3D AffordanceNet's, LASO's and PAVLM's loaders read. Every sample's randomness
+//! files that 3D AffordanceNet's and PAVLM's, LASO's or OpenAD's loaders read (`--format`). Every sample's randomness
 //! comes from a seed derived from (seed, shape id, pose, view), so the files are the same for
 //! any thread count and any way of sharding.
 
+pub mod format;
 mod generate;
 mod layout;
 mod merge;
@@ -19,6 +20,7 @@ mod view;
 
 pub use crate::seed::derive_seed;
 pub use crate::shard::Shard;
+pub use format::Format;
 pub use generate::{GenError, GenFailure, GenOptions, GenReport, find_objects, generate};
 pub use layout::{InstanceMeta, sample_path};
 pub use merge::merge;

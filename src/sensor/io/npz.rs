@@ -317,6 +317,27 @@ pub fn write_array_npz(path: &Path, arrays: &[(&str, NpyArray)]) -> Result<(), D
     write_encoded(path, || encode_array_npz(arrays))
 }
 
+/// Encodes a 1-D float32 array as a bare `.npy` file (what `np.load` of a `.npy` returns):
+/// the class weights OpenAD's loss loads.
+pub fn encode_f32_npy(values: &[f32]) -> Result<Vec<u8>, EncodeError> {
+    let npy_error = |source| EncodeError::Npy {
+        name: "(npy)".to_string(),
+        source,
+    };
+    let mut out = Vec::new();
+    let mut w = npyz::WriteOptions::<f32>::new()
+        .dtype(DType::Plain(
+            "<f4".parse::<TypeStr>().expect("valid type string"),
+        ))
+        .shape(&[values.len() as u64])
+        .writer(&mut out)
+        .begin_nd()
+        .map_err(npy_error)?;
+    w.extend(values.iter().copied()).map_err(npy_error)?;
+    w.finish().map_err(npy_error)?;
+    Ok(out)
+}
+
 fn write_entry<W: Write + std::io::Seek>(
     npz: &mut NpzWriter<W>,
     name: &str,

@@ -201,38 +201,61 @@ mod op {
 }
 
 /// Objects that are pickled once and then referenced from the memo: the NumPy callables and
-/// the float32 dtype. Sharing them keeps files small and makes every array share one dtype
-/// object, as `pickle.dumps` of a list of arrays would not, but which NumPy treats alike.
+/// the dtypes. Sharing them keeps files small and makes every array share one dtype object,
+/// as `pickle.dumps` of a list of arrays would not, but which NumPy treats alike. The slots
+/// are numbered in the order they were added: a file that holds only float32 arrays (every
+/// 3D AffordanceNet file) never uses `Int64`, so its bytes are what they were before integer
+/// arrays existed.
 #[derive(Clone, Copy)]
 enum Memo {
     Reconstruct = 0,
     Ndarray = 1,
     Dtype = 2,
     Float32 = 3,
+    Int64 = 4,
 }
 
-/// A minimal pickle writer for the object shapes of this format. The memo holds only the
+/// The element types a pickled array can have: float32 for points and scores, int64 for
+/// class indices (NumPy's default integer, what `np.argmax` returns).
+#[derive(Clone, Copy)]
+enum Dtype {
+    Float32,
+    Int64,
+}
+
+impl Dtype {
+    /// NumPy's type code and the memo slot of the pickled dtype.
+    fn code_and_slot(self) -> (&'static str, Memo) {
+        match self {
+            Dtype::Float32 => ("f4", Memo::Float32),
+            Dtype::Int64 => ("i8", Memo::Int64),
+        }
+    }
+}
+
+/// A minimal pickle writer for the object shapes of the dataset formats (3D AffordanceNet's
+/// here, LASO's and OpenAD's in `crate::data::dataset::format`). The memo holds only the
 /// [`Memo`] entries; strings and containers are written inline, so output depends on the
 /// input alone.
-struct Pickler {
+pub(crate) struct Pickler {
     out: Vec<u8>,
-    memoized: [bool; 4],
+    memoized: [bool; 5],
 }
 
 impl Pickler {
-    fn new() -> Self {
+    pub(crate) fn new() -> Self {
         Pickler {
             out: vec![op::PROTO, 3],
-            memoized: [false; 4],
+            memoized: [false; 5],
         }
     }
 
-    fn finish(mut self) -> Vec<u8> {
+    pub(crate) fn finish(mut self) -> Vec<u8> {
         self.out.push(op::STOP);
         self.out
     }
 
-    fn list<T>(
+    pub(crate) fn list<T>(
         &mut self,
         items: &[T],
         mut item: impl FnMut(&mut Self, &T) -> Result<(), EncodeError>,
@@ -248,18 +271,35 @@ impl Pickler {
         Ok(())
     }
 
+    /// A dict with one entry per item; `item` writes its key, then its value.
+    pub(crate) fn dict<T>(
+        &mut self,
+        items: &[T],
+        mut item: impl FnMut(&mut Self, &T) -> Result<(), EncodeError>,
+    ) -> Result<(), EncodeError> {
+        self.out.push(op::EMPTY_DICT);
+        if !items.is_empty() {
+            self.out.push(op::MARK);
+            for i in items {
+                item(self, i)?;
+            }
+            self.out.push(op::SETITEMS);
+        }
+        Ok(())
+    }
+
     /// Opens a dict; its key/value pairs follow until [`Pickler::end_dict`]. Every dict we
     /// write is non-empty, so MARK ... SETITEMS is always well formed.
-    fn begin_dict(&mut self) {
+    pub(crate) fn begin_dict(&mut self) {
         self.out.push(op::EMPTY_DICT);
         self.out.push(op::MARK);
     }
 
-    fn end_dict(&mut self) {
+    pub(crate) fn end_dict(&mut self) {
         self.out.push(op::SETITEMS);
     }
 
-    fn str(&mut self, s: &str) {
+    pub(crate) fn str(&mut self, s: &str) {
         self.out.push(op::BINUNICODE);
         // Strings here are ids and label names, far below u32::MAX bytes.
         self.out.extend_from_slice(&(s.len() as u32).to_le_bytes());
@@ -308,12 +348,13 @@ impl Pickler {
         });
     }
 
-    /// `numpy.dtype('<f4')`, pickled as NumPy does: `dtype('f4', False, True)` then
-    /// `__setstate__((3, '<', None, None, None, -1, -1, 0))`.
-    fn float32_dtype(&mut self) {
-        self.memoized(Memo::Float32, |p| {
+    /// `numpy.dtype('<f4')` or `('<i8')`, pickled as NumPy does: `dtype('f4', False, True)`
+    /// then `__setstate__((3, '<', None, None, None, -1, -1, 0))`.
+    fn dtype(&mut self, dtype: Dtype) {
+        let (code, slot) = dtype.code_and_slot();
+        self.memoized(slot, |p| {
             p.global(Memo::Dtype, "numpy", "dtype");
-            p.str("f4");
+            p.str(code);
             p.out
                 .extend_from_slice(&[op::NEWFALSE, op::NEWTRUE, op::TUPLE3, op::REDUCE]);
             p.out.push(op::MARK);
@@ -329,26 +370,48 @@ impl Pickler {
         });
     }
 
-    /// A C-order float32 `ndarray` of shape `[rows, cols]` from its values in row order.
-    fn f32_array(
+    /// A C-order float32 `ndarray` of `shape` from its values in C order.
+    pub(crate) fn f32_array(
         &mut self,
         what: impl FnOnce() -> String,
-        rows: usize,
-        cols: usize,
+        shape: &[usize],
         values: impl Iterator<Item = f32>,
     ) -> Result<(), EncodeError> {
-        let len = rows * cols * 4;
-        if len > u32::MAX as usize {
-            return Err(EncodeError::TooLarge {
-                what: what(),
-                bytes: len as u64,
-            });
-        }
-        let mut raw = Vec::with_capacity(len);
+        let mut raw = Vec::with_capacity(shape.iter().product::<usize>() * 4);
         for v in values {
             raw.extend_from_slice(&v.to_le_bytes());
         }
-        debug_assert_eq!(raw.len(), len);
+        self.array(what, shape, Dtype::Float32, &raw)
+    }
+
+    /// A C-order int64 `ndarray` of `shape` from its values in C order.
+    pub(crate) fn i64_array(
+        &mut self,
+        what: impl FnOnce() -> String,
+        shape: &[usize],
+        values: impl Iterator<Item = i64>,
+    ) -> Result<(), EncodeError> {
+        let mut raw = Vec::with_capacity(shape.iter().product::<usize>() * 8);
+        for v in values {
+            raw.extend_from_slice(&v.to_le_bytes());
+        }
+        self.array(what, shape, Dtype::Int64, &raw)
+    }
+
+    /// An `ndarray` of `shape` and `dtype` from its little-endian bytes in C order.
+    fn array(
+        &mut self,
+        what: impl FnOnce() -> String,
+        shape: &[usize],
+        dtype: Dtype,
+        raw: &[u8],
+    ) -> Result<(), EncodeError> {
+        if raw.len() > u32::MAX as usize {
+            return Err(EncodeError::TooLarge {
+                what: what(),
+                bytes: raw.len() as u64,
+            });
+        }
         // _reconstruct(ndarray, (0,), b'b') makes an empty array to fill with __setstate__.
         self.global(Memo::Reconstruct, "numpy.core.multiarray", "_reconstruct");
         self.global(Memo::Ndarray, "numpy", "ndarray");
@@ -361,19 +424,20 @@ impl Pickler {
         self.int(1);
         self.out.push(op::MARK);
         // Dimensions fit: the byte count above is at most u32::MAX.
-        self.int(rows as u32);
-        self.int(cols as u32);
+        for &d in shape {
+            self.int(d as u32);
+        }
         self.out.push(op::TUPLE);
-        self.float32_dtype();
+        self.dtype(dtype);
         self.out.push(op::NEWFALSE);
-        self.bytes(&raw);
+        self.bytes(raw);
         self.out.extend_from_slice(&[op::TUPLE, op::BUILD]);
         Ok(())
     }
 
     /// Opens a record dict and writes `shape_id`, `semantic class` and `affordance`; the
     /// caller writes the cloud entry and closes the dict.
-    fn record_head(&mut self, shape_id: &str, category: Category) {
+    pub(crate) fn record_head(&mut self, shape_id: &str, category: Category) {
         self.begin_dict();
         self.str("shape_id");
         self.str(shape_id);
@@ -395,8 +459,7 @@ impl Pickler {
         self.str("coordinate");
         self.f32_array(
             || format!("shape `{shape_id}` coordinates"),
-            n,
-            3,
+            &[n, 3],
             cloud.points.iter().flatten().copied(),
         )?;
         self.str("label");
@@ -405,8 +468,7 @@ impl Pickler {
             self.str(key);
             self.f32_array(
                 || format!("shape `{shape_id}` label `{key}`"),
-                n,
-                1,
+                &[n, 1],
                 cloud.labels.iter().map(|row| row[channel]),
             )?;
         }
