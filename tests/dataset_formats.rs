@@ -51,8 +51,8 @@ fn generate(out: &Path, extra: &[&str]) {
     let mut args = vec!["gen", "--objects"];
     args.extend(OBJECTS);
     args.extend([
-        "--out", &out_s, "--views", "2", "--poses", "1", "--points", &points, "--noise",
-        "kinect", "--seed", "5", "--split", "unseen", "--width", "160", "--height", "120",
+        "--out", &out_s, "--views", "2", "--poses", "1", "--points", &points, "--noise", "kinect",
+        "--seed", "5", "--split", "unseen", "--width", "160", "--height", "120",
     ]);
     args.extend(extra);
     run(&args);
@@ -86,7 +86,11 @@ fn laso_and_openad_layouts_load_as_their_loaders_do_and_shard_identically() {
     // (a rerun renders nothing: every sample is there).
     let whole = temp_dir("formats-whole");
     generate(&whole, &["--format", "laso"]);
-    for name in ["anno_test.pkl", "objects_test.pkl", "Affordance-Question.csv"] {
+    for name in [
+        "anno_test.pkl",
+        "objects_test.pkl",
+        "Affordance-Question.csv",
+    ] {
         assert!(whole.join(name).is_file(), "{name}");
     }
     assert!(
@@ -119,7 +123,10 @@ fn laso_and_openad_layouts_load_as_their_loaders_do_and_shard_identically() {
     let (a, b) = (files(&whole), files(&merged));
     assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>());
     for (name, bytes) in &a {
-        assert!(bytes == &b[name], "{name} differs between sharded and unsharded runs");
+        assert!(
+            bytes == &b[name],
+            "{name} differs between sharded and unsharded runs"
+        );
     }
 
     // graspbed's own unpickler reads them back: LASO's records and OpenAD's integer labels.
@@ -134,10 +141,7 @@ fn laso_and_openad_layouts_load_as_their_loaders_do_and_shard_identically() {
                 && r.get("affordance").and_then(|s| s.as_str()) == Some("grasp")
         })
         .expect("mug_000 has a grasp annotation in test (unseen split)");
-    assert_eq!(
-        mug_grasp.get("class").and_then(|s| s.as_str()),
-        Some("mug")
-    );
+    assert_eq!(mug_grasp.get("class").and_then(|s| s.as_str()), Some("mug"));
     let mask = mug_grasp.get("mask").unwrap().to_f32_array().unwrap();
     assert_eq!(mask.shape, vec![POINTS]);
     assert!(mask.values.iter().any(|&v| v > 0.0));
@@ -182,5 +186,8 @@ fn an_unknown_format_is_refused_with_the_known_ones() {
         );
         assert!(!err.contains("panicked"), "{err}");
     }
-    assert!(std::fs::read_dir(&*out).unwrap().next().is_none(), "nothing written");
+    assert!(
+        std::fs::read_dir(&*out).unwrap().next().is_none(),
+        "nothing written"
+    );
 }

@@ -96,7 +96,7 @@ pub fn write(out: &Path, samples: &Gathered, seed: u64) -> Result<(), GenError> 
             .iter()
             .flat_map(|(s, cloud)| {
                 pairs(s.meta.category)
-                    .filter(|a| cloud.labels.iter().any(|row| row[a.channel()] > 0.0))
+                    .filter(move |a| cloud.labels.iter().any(|row| row[a.channel()] > 0.0))
                     .map(move |a| (*s, *cloud, a))
             })
             .collect();
