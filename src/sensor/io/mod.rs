@@ -3,6 +3,8 @@
 //! - [`pkl`]: 3D AffordanceNet's `full_shape_{split}_data.pkl` and `partial_{split}_data.pkl`,
 //!   Python pickles (protocol 3) of a list of shape dicts whose arrays are real `numpy.ndarray`s;
 //!   read back, from graspbed or from Python and NumPy, by [`read_pkl_cloud`].
+//!   Its pickler also writes LASO's and OpenAD's layouts (`crate::data::dataset::format`):
+//!   float32 and int64 arrays of any shape, lists and dicts of them.
 //! - [`unpickle`]: the strict, data-only pickle reader under [`read_pkl_cloud`] (protocols 2
 //!   to 5, NumPy 1 and 2 arrays; no other class is ever constructed).
 //! - [`npz`]: one NumPy `.npz` archive per sample (points, normals, labels, category,
