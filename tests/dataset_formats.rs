@@ -163,7 +163,7 @@ fn laso_and_openad_layouts_load_as_their_loaders_do_and_shard_identically() {
         label
             .values
             .iter()
-            .all(|&c| c >= 0.0 && c <= 18.0 && c.fract() == 0.0)
+            .all(|&c| (0.0..=18.0).contains(&c) && c.fract() == 0.0)
     );
 }
 
