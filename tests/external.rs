@@ -42,8 +42,12 @@ fn ask(model: &Model, instruction: &str) -> Result<Vec<f32>, ModelError> {
             points: &POINTS,
             normals: Some(&NORMALS),
             instruction,
+            label: None,
         },
-        &GroundTruth { labels: &ROWS },
+        &GroundTruth {
+            labels: &ROWS,
+            free: None,
+        },
     )
 }
 
@@ -57,11 +61,13 @@ fn ask_batch(model: &Model, instructions: &[&str]) -> Vec<Result<Vec<f32>, Model
                 points: &POINTS[..2],
                 normals: Some(&NORMALS[..2]),
                 instruction: rest,
+                label: None,
             },
             None => ModelInput {
                 points: &POINTS,
                 normals: Some(&NORMALS),
                 instruction: i,
+                label: None,
             },
         })
         .collect();
@@ -69,6 +75,7 @@ fn ask_batch(model: &Model, instructions: &[&str]) -> Vec<Result<Vec<f32>, Model
         .iter()
         .map(|i| GroundTruth {
             labels: &ROWS[..i.points.len()],
+            free: None,
         })
         .collect();
     model.predict_batch(&inputs, &truths)

@@ -178,8 +178,12 @@ fn ask(model: &Model, points: &[[f32; 3]], instruction: &str) -> Result<Vec<f32>
             points,
             normals: None,
             instruction,
+            label: None,
         },
-        &GroundTruth { labels: &labels },
+        &GroundTruth {
+            labels: &labels,
+            free: None,
+        },
     )
 }
 
@@ -235,9 +239,16 @@ fn fastapi_answers_plain_and_chunked_like_the_reference() {
             points: &points,
             normals: None,
             instruction,
+            label: None,
         })
         .collect();
-    let truths = vec![GroundTruth { labels: &labels }; inputs.len()];
+    let truths = vec![
+        GroundTruth {
+            labels: &labels,
+            free: None
+        };
+        inputs.len()
+    ];
     let batch = model.predict_batch(&inputs, &truths);
     assert!(same_scores(
         batch[0].as_ref().unwrap(),

@@ -26,9 +26,11 @@ fn map_of(spec: &str, objects: &[&str], label: Affordance) -> f64 {
             points: &cloud.points,
             normals: Some(&cloud.normals),
             instruction: &instruction,
+            label: None,
         };
         let truth = GroundTruth {
             labels: &cloud.labels,
+            free: None,
         };
         let pred: Vec<f64> = model
             .predict(&input, &truth)

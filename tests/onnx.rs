@@ -47,6 +47,7 @@ fn input<'a>(points: &'a [[f32; 3]], instruction: &'a str) -> ModelInput<'a> {
         points,
         normals: None,
         instruction,
+        label: None,
     }
 }
 
@@ -143,7 +144,10 @@ fn inference_matches_the_numpy_forward_pass_singly_and_in_batches() {
     // Through the SPEC, with validation, as eval-affordance uses it.
     let spec = Model::from_spec(&format!("onnx:{}", path.display())).unwrap();
     let rows = vec![[0.0f32; 18]; exp.points.len()];
-    let truth = GroundTruth { labels: &rows };
+    let truth = GroundTruth {
+        labels: &rows,
+        free: None,
+    };
     assert_close(
         &spec.predict(&inputs[0], &truth).unwrap(),
         &singles[0],

@@ -96,13 +96,11 @@ impl Object {
     fn source(&self) -> PathBuf {
         self.asset.source.clone()
     }
-    /// The affordance labels it carries (names in the benchmark's order); None without labels.
+    /// The affordance labels it carries (the 18's names in the benchmark's order, then its
+    /// free labels in file order); None without labels.
     #[getter]
-    fn labels(&self) -> Option<Vec<&'static str>> {
-        self.asset
-            .labels
-            .as_ref()
-            .map(|l| l.present.iter().map(|a| a.name()).collect())
+    fn labels(&self) -> Option<Vec<String>> {
+        self.asset.labels.as_ref().map(|l| l.carried_names())
     }
     /// Mass, kg.
     #[getter]

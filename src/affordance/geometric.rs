@@ -149,6 +149,11 @@ impl AffordanceModel for Geometric {
         }
     }
 
+    /// One input channel per label of the 18: a free label has none.
+    fn open_vocabulary(&self) -> bool {
+        false
+    }
+
     fn predict(&self, input: &ModelInput) -> Result<Vec<f32>, ModelError> {
         let Some(label) = resolved_label(input.instruction) else {
             return Ok(vec![0.5; input.points.len()]);

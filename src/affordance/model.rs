@@ -13,7 +13,8 @@ use serde::Serialize;
 use sha2::{Digest, Sha256};
 
 use super::instruction::Resolver;
-use crate::asset::label::Affordance;
+use crate::asset::FreeLabels;
+use crate::asset::label::{Affordance, TaskLabel};
 
 /// What a model is given: a cloud normalised as the benchmark does (centred, in the unit
 /// sphere, z still up) and the instruction text.
@@ -25,13 +26,22 @@ pub struct ModelInput<'a> {
     pub normals: Option<&'a [[f32; 3]]>,
     /// The instruction.
     pub instruction: &'a str,
+    /// The label the task means, when the caller knows it (a scenario's `affordance`);
+    /// `None` when only the instruction says. Models that read text take the instruction
+    /// as before; it matters when it is a free label, which the oracle answers from the
+    /// object's free-label scores and a model of the 18 refuses
+    /// ([`ModelError::FreeLabel`]).
+    pub label: Option<&'a TaskLabel>,
 }
 
-/// The per-point ground-truth scores of the 18 labels: only the oracle may read them.
+/// The per-point ground-truth scores of the 18 labels and of the object's free labels: only
+/// the oracle may read them.
 #[derive(Clone, Copy, Debug)]
 pub struct GroundTruth<'a> {
     /// One row of 18 scores per point of the matching [`ModelInput`].
     pub labels: &'a [[f32; 18]],
+    /// The free labels at the same points (one column per label), when the object has any.
+    pub free: Option<&'a FreeLabels>,
 }
 
 /// Name and version of a model, for reports.
@@ -73,6 +83,16 @@ pub enum ModelError {
     /// The model itself failed (crashed, timed out, refused).
     #[error("the model failed: {0}")]
     Failed(String),
+    /// A model of the 18 labels was asked for a free label.
+    #[error(
+        "model {model} knows only the 18 3D AffordanceNet labels; '{label}' is not one of them"
+    )]
+    FreeLabel {
+        /// The model's name.
+        model: String,
+        /// The free label asked for.
+        label: String,
+    },
 }
 
 /// Checks a response: one finite score in [0, 1] per point.
@@ -111,6 +131,15 @@ pub trait AffordanceModel: Send + Sync {
     /// [`AffordanceModel::predict`]); the default runs them one by one.
     fn predict_batch(&self, inputs: &[ModelInput]) -> Vec<Result<Vec<f32>, ModelError>> {
         inputs.iter().map(|i| self.predict(i)).collect()
+    }
+
+    /// Whether the model answers free labels (names outside the 18). Models that read the
+    /// instruction's text (external, http, the baselines that ignore it) do; models with one
+    /// input channel per label of the 18 (geometric, learned, onnx) say no, and
+    /// [`Model::predict`] answers a free label for them with [`ModelError::FreeLabel`]
+    /// before they run.
+    fn open_vocabulary(&self) -> bool {
+        true
     }
 }
 
@@ -201,7 +230,7 @@ impl Model {
     pub fn predict(&self, input: &ModelInput, truth: &GroundTruth) -> Result<Vec<f32>, ModelError> {
         let raw = match self {
             Model::Oracle(resolver) => oracle(resolver, input, truth),
-            Model::Blind(m) => m.predict(input),
+            Model::Blind(m) => refuse_free_label(m.as_ref(), input).and_then(|()| m.predict(input)),
         };
         validate(input.points.len(), raw?)
     }
@@ -225,7 +254,30 @@ impl Model {
                     oracle(resolver, input, truth)
                 })
                 .collect(),
-            Model::Blind(m) => m.predict_batch(inputs),
+            Model::Blind(m) => {
+                // Inputs asking a closed-vocabulary model for a free label fail on their own;
+                // the others go through the model's batch path together.
+                let refused: Vec<Result<(), ModelError>> = inputs
+                    .iter()
+                    .map(|i| refuse_free_label(m.as_ref(), i))
+                    .collect();
+                let asked: Vec<ModelInput> = inputs
+                    .iter()
+                    .zip(&refused)
+                    .filter(|(_, r)| r.is_ok())
+                    .map(|(i, _)| *i)
+                    .collect();
+                let mut answers = m.predict_batch(&asked).into_iter();
+                refused
+                    .into_iter()
+                    .map(|r| match r {
+                        Ok(()) => answers.next().unwrap_or_else(|| {
+                            Err(ModelError::Failed("the model returned no result".into()))
+                        }),
+                        Err(e) => Err(e),
+                    })
+                    .collect()
+            }
         };
         // A model that returns fewer results than inputs fails the missing ones, not the run.
         let mut raw = raw.into_iter();
@@ -241,12 +293,32 @@ impl Model {
     }
 }
 
-/// The oracle's scores: the ground truth of the label the instruction resolves to.
+/// [`ModelError::FreeLabel`] when `input` asks a closed-vocabulary model for a free label.
+fn refuse_free_label(model: &dyn AffordanceModel, input: &ModelInput) -> Result<(), ModelError> {
+    match input.label {
+        Some(TaskLabel::Free(name)) if !model.open_vocabulary() => Err(ModelError::FreeLabel {
+            model: model.metadata().name,
+            label: name.clone(),
+        }),
+        _ => Ok(()),
+    }
+}
+
+/// The oracle's scores: the ground truth of the label the instruction resolves to, or of the
+/// free label the task names (which no resolver of the 18 could find in the text).
 fn oracle(
     resolver: &Resolver,
     input: &ModelInput,
     truth: &GroundTruth,
 ) -> Result<Vec<f32>, ModelError> {
+    if let Some(TaskLabel::Free(name)) = input.label {
+        let column = truth.free.and_then(|f| f.column(name)).ok_or_else(|| {
+            ModelError::Failed(format!(
+                "the oracle has no ground truth of the free label '{name}' for this cloud"
+            ))
+        })?;
+        return Ok(column.to_vec());
+    }
     let label = resolver.resolve(input.instruction).label.ok_or_else(|| {
         ModelError::Failed(format!(
             "the oracle cannot resolve `{}` to a label",
@@ -315,6 +387,58 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_oracle_answers_a_free_label_and_closed_models_refuse_it() {
+        let points = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]];
+        let rows = [[0.0f32; 18]; 2];
+        let free = FreeLabels {
+            names: vec!["hang".into()],
+            columns: vec![vec![0.25, 1.0]],
+        };
+        let hang = TaskLabel::Free("hang".into());
+        let input = ModelInput {
+            points: &points,
+            normals: None,
+            instruction: "Hang the mug on the hook",
+            label: Some(&hang),
+        };
+        let truth = GroundTruth {
+            labels: &rows,
+            free: Some(&free),
+        };
+        let oracle = Model::from_spec("oracle").unwrap();
+        assert_eq!(oracle.predict(&input, &truth), Ok(vec![0.25, 1.0]));
+        let none = GroundTruth {
+            free: None,
+            ..truth
+        };
+        assert!(oracle.predict(&input, &none).is_err());
+        let geometric = Model::from_spec("geometric").unwrap();
+        let err = geometric.predict(&input, &truth).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "model geometric knows only the 18 3D AffordanceNet labels; 'hang' is not one of them"
+        );
+        let batch = geometric.predict_batch(
+            &[
+                input,
+                ModelInput {
+                    label: None,
+                    ..input
+                },
+            ],
+            &[truth, truth],
+        );
+        assert!(batch[0].is_err() && batch[1].is_ok());
+        // Text-taking baselines answer as ever.
+        assert!(
+            Model::from_spec("uniform")
+                .unwrap()
+                .predict(&input, &truth)
+                .is_ok()
+        );
+    }
+
+    #[test]
     fn responses_are_validated() {
         assert_eq!(validate(2, vec![0.1, 0.9]), Ok(vec![0.1, 0.9]));
         assert_eq!(
@@ -343,8 +467,12 @@ mod tests {
             points: &points,
             normals: None,
             instruction: "Slice the bread with it",
+            label: None,
         };
-        let truth = GroundTruth { labels: &rows };
+        let truth = GroundTruth {
+            labels: &rows,
+            free: None,
+        };
         let oracle = Model::from_spec("oracle").unwrap();
         assert_eq!(oracle.predict(&input, &truth), Ok(vec![0.0, 1.0]));
         let hi = ModelInput {

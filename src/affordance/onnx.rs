@@ -441,6 +441,11 @@ impl AffordanceModel for OnnxModel {
         self.metadata.clone()
     }
 
+    /// One input channel per label of the 18: a free label has none.
+    fn open_vocabulary(&self) -> bool {
+        false
+    }
+
     fn predict(&self, input: &ModelInput) -> Result<Vec<f32>, ModelError> {
         self.predict_batch(std::slice::from_ref(input))
             .pop()

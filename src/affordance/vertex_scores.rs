@@ -34,9 +34,16 @@ pub fn score_vertices(
             points: &normalised.points,
             normals: Some(&normalised.normals),
             instruction: &question,
+            label: None,
         };
         let predicted = model
-            .predict(&input, &GroundTruth { labels: &[] })
+            .predict(
+                &input,
+                &GroundTruth {
+                    labels: &[],
+                    free: None,
+                },
+            )
             .map_err(|e| format!("{label}: {e}"))?;
         for (row, s) in scores.iter_mut().zip(predicted) {
             row[label.channel()] = s;
@@ -46,6 +53,7 @@ pub fn score_vertices(
         points: cloud.points,
         scores,
         present,
+        free: crate::asset::FreeLabels::default(),
         normals: cloud.normals,
         in_mesh_frame: true,
         category: Some(category),

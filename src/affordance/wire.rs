@@ -417,6 +417,7 @@ mod tests {
             points: &points,
             normals: None,
             instruction: "Hold it",
+            label: None,
         };
         let plain = request(&input, Features::default());
         assert_eq!(plain["points"], json!(points));

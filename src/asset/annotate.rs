@@ -14,7 +14,8 @@ use std::path::{Path, PathBuf};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rapier3d::math::Vector;
 
-use super::label::Affordance;
+use super::free_labels::FreeLabels;
+use super::label::{Affordance, TaskLabel};
 use super::mesh::TriangleMesh;
 use super::object::AffordanceLabels;
 use super::ply::{PlyMesh, write_binary_ply};
@@ -29,6 +30,8 @@ pub struct LabelledCloud {
     pub scores: Vec<[f32; 18]>,
     /// The labels the cloud provides.
     pub present: Vec<Affordance>,
+    /// Free labels (names outside the 18), one column per label, one score per point.
+    pub free: FreeLabels,
     /// Unit normals, one per point, when known (empty otherwise).
     pub normals: Vec<[f32; 3]>,
     /// The points are in the mesh frame already (no alignment needed).
@@ -53,7 +56,7 @@ impl LabelledCloud {
             AssetError::invalid(
                 path,
                 "vertex properties",
-                "no property is named after an affordance label",
+                "no property is named after an affordance label (one of the 18 or a free one)",
             )
         })?;
         if ply.vertices.is_empty() {
@@ -67,6 +70,7 @@ impl LabelledCloud {
             points: ply.vertices,
             scores: labels.scores,
             present: labels.present,
+            free: labels.free,
             normals: Vec::new(),
             in_mesh_frame: false,
             category: None,
@@ -153,6 +157,7 @@ pub fn transfer_nearest(
     let normals = (cloud.normals.len() == cloud.points.len()).then(|| mesh.vertex_normals());
     let limit = cutoff * cutoff;
     let mut covered = 0;
+    let mut free = FreeLabels::with_names(&cloud.free.names);
     let scores = mesh
         .vertices
         .iter()
@@ -177,24 +182,29 @@ pub fn transfer_nearest(
             let d2 = same[0].1;
             let weight = |d2: f32| 1.0 / (d2.sqrt() + 1e-6);
             let total: f32 = same.iter().map(|&(_, d)| weight(d)).sum();
-            let mut blended = [0.0f32; 18];
-            for &(i, d) in &same {
-                for (b, s) in blended.iter_mut().zip(&cloud.scores[i]) {
-                    *b += s * weight(d) / total;
+            let inside = d2 <= limit;
+            // The same weights blend a free label's column as they blend each of the 18.
+            let blended_of = |value: &dyn Fn(usize) -> f32| {
+                let mut b = 0.0f32;
+                for &(i, d) in &same {
+                    b += value(i) * weight(d) / total;
                 }
+                if inside { b.clamp(0.0, 1.0) } else { 0.0 }
+            };
+            for (out, column) in free.columns.iter_mut().zip(&cloud.free.columns) {
+                out.push(blended_of(&|i| column[i]));
             }
-            if d2 <= limit {
+            if inside {
                 covered += 1;
-                blended.map(|x| x.clamp(0.0, 1.0))
-            } else {
-                [0.0; 18]
             }
+            std::array::from_fn(|c| blended_of(&|i| cloud.scores[i][c]))
         })
         .collect();
     (
         AffordanceLabels {
             present: cloud.present.clone(),
             scores,
+            free,
         },
         Coverage {
             covered,
@@ -209,8 +219,8 @@ pub fn transfer_nearest(
 /// centre to the other's, and the radius).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Region {
-    /// The label painted.
-    pub label: Affordance,
+    /// The label painted: one of the 18 or a free label.
+    pub label: TaskLabel,
     /// The volume.
     pub volume: Volume,
 }
@@ -274,7 +284,7 @@ impl std::str::FromStr for Region {
                 "`{s}`: expected LABEL:box|sphere|cylinder:NUMBERS (e.g. grasp:sphere:0,0,0.05,0.02)"
             ));
         };
-        let label: Affordance = label.parse().map_err(|e| format!("`{s}`: {e}"))?;
+        let label: TaskLabel = label.parse().map_err(|e| format!("`{s}`: {e}"))?;
         let numbers = params
             .split(',')
             .map(|x| {
@@ -344,28 +354,38 @@ pub fn paint_regions(
     let labels = labels.get_or_insert_with(|| AffordanceLabels {
         present: Vec::new(),
         scores: vec![[0.0; 18]; vertices.len()],
+        free: FreeLabels::default(),
     });
     regions
         .iter()
         .map(|r| {
-            if !labels.present.contains(&r.label) {
-                labels.present.push(r.label);
-                labels.present.sort();
-            }
-            let mut n = 0;
-            for (v, row) in vertices.iter().zip(&mut labels.scores) {
-                if r.volume.contains(*v) {
-                    row[r.label.channel()] = 1.0;
-                    n += 1;
+            let inside: Vec<usize> = (0..vertices.len())
+                .filter(|&i| r.volume.contains(vertices[i]))
+                .collect();
+            match &r.label {
+                TaskLabel::Known(a) => {
+                    if !labels.present.contains(a) {
+                        labels.present.push(*a);
+                        labels.present.sort();
+                    }
+                    for &i in &inside {
+                        labels.scores[i][a.channel()] = 1.0;
+                    }
+                }
+                TaskLabel::Free(name) => {
+                    let column = labels.free.column_mut(name, vertices.len());
+                    for &i in &inside {
+                        column[i] = 1.0;
+                    }
                 }
             }
-            n
+            inside.len()
         })
         .collect()
 }
 
 /// Writes a labelled object folder: `dir/mesh.ply` (the mesh with one float vertex property
-/// per present label) and `dir/object.toml` naming it, with `category` when known.
+/// per present label of the 18, then one per free label, by name) and `dir/object.toml` naming it, with `category` when known.
 pub fn write_labelled_object(
     dir: &Path,
     name: &str,
@@ -388,6 +408,7 @@ pub fn write_labelled_object(
                     labels.scores.iter().map(|row| row[l.channel()]).collect(),
                 )
             })
+            .chain(labels.free.properties())
             .collect(),
     };
     write_binary_ply(&mesh_path, &ply).map_err(|e| AssetError::parse(&mesh_path, e.to_string()))?;
@@ -409,7 +430,9 @@ mod tests {
     #[test]
     fn regions_parse_and_contain() {
         let r: Region = "grasp:sphere:0,0,0.05,0.02".parse().unwrap();
-        assert_eq!(r.label, Affordance::Grasp);
+        assert_eq!(r.label, TaskLabel::Known(Affordance::Grasp));
+        let free: Region = "hang:sphere:0,0,0.05,0.02".parse().unwrap();
+        assert_eq!(free.label, TaskLabel::Free("hang".into()));
         assert!(r.volume.contains(Vector::new(0.0, 0.01, 0.05)));
         assert!(!r.volume.contains(Vector::new(0.0, 0.03, 0.05)));
         let c: Region = "wrap_grasp:cylinder:0,0,0,0,0,0.1,0.03".parse().unwrap();
@@ -419,7 +442,7 @@ mod tests {
         assert!(b.volume.contains(Vector::new(0.0, 0.0, 0.05)));
         for bad in [
             "grasp:sphere:0,0,0",
-            "hold:sphere:0,0,0,1",
+            "Hold:sphere:0,0,0,1",
             "grasp:cone:0,0,0,1",
             "grasp:sphere:0,0,0,-1",
             "grasp:box:0,0,0,1,1,nan",

@@ -168,6 +168,87 @@ impl FromStr for Affordance {
     }
 }
 
+/// The label a task means: one of the 18 (the fast, channel-indexed path every model and
+/// file of the benchmark knows) or a free label (OpenAD's and LASO's open vocabulary), known
+/// only by its name and only to the objects that carry it.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum TaskLabel {
+    /// One of the 18 3D AffordanceNet labels.
+    Known(Affordance),
+    /// Any other label, by its validated name (see [`TaskLabel::parse`]).
+    Free(String),
+}
+
+/// Why a name is no label at all.
+#[derive(Debug, thiserror::Error, PartialEq)]
+#[error(
+    "`{0}` is not a label name: use one of the 18 ({list}) or a free label, a lower-case \
+     identifier (a-z, 0-9, _; starting with a letter)",
+    list = label_list()
+)]
+pub struct BadLabelName(pub String);
+
+impl TaskLabel {
+    /// Parses a label name: any spelling [`Affordance::parse`] accepts is one of the 18;
+    /// otherwise a free label, which must be a lower-case identifier (`hang`, `sip_from`) so it
+    /// is a PLY property name, an NPZ entry and a TOML string alike, and must not be a
+    /// standard vertex property (`x`, `nx`, `red`, ...).
+    pub fn parse(name: &str) -> Result<TaskLabel, BadLabelName> {
+        if let Some(a) = Affordance::parse(name) {
+            return Ok(TaskLabel::Known(a));
+        }
+        let mut chars = name.chars();
+        let identifier = chars.next().is_some_and(|c| c.is_ascii_lowercase())
+            && chars.all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
+        if !identifier || crate::asset::ply::is_standard_vertex_property(name) {
+            return Err(BadLabelName(name.to_string()));
+        }
+        Ok(TaskLabel::Free(name.to_string()))
+    }
+
+    /// The canonical name (an 18 label's [`Affordance::name`], a free label's own).
+    pub fn name(&self) -> &str {
+        match self {
+            TaskLabel::Known(a) => a.name(),
+            TaskLabel::Free(name) => name,
+        }
+    }
+
+    /// The label as one of the 18, if it is one.
+    pub fn known(&self) -> Option<Affordance> {
+        match self {
+            TaskLabel::Known(a) => Some(*a),
+            TaskLabel::Free(_) => None,
+        }
+    }
+}
+
+impl From<Affordance> for TaskLabel {
+    fn from(a: Affordance) -> TaskLabel {
+        TaskLabel::Known(a)
+    }
+}
+
+impl fmt::Display for TaskLabel {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for TaskLabel {
+    type Err = BadLabelName;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        TaskLabel::parse(s)
+    }
+}
+
+// Written by name, as the 18 are, so reports and scenarios read the same for both kinds.
+impl Serialize for TaskLabel {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
 /// One of the 23 object classes of 3D AffordanceNet.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -365,6 +446,34 @@ mod tests {
         assert!(
             "hold"
                 .parse::<Affordance>()
+                .unwrap_err()
+                .to_string()
+                .contains("wrap_grasp")
+        );
+    }
+
+    #[test]
+    fn task_labels_are_the_18_or_validated_free_names() {
+        assert_eq!(
+            TaskLabel::parse("Wrap-Grasp"),
+            Ok(TaskLabel::Known(Affordance::WrapGrasp))
+        );
+        assert_eq!(TaskLabel::parse("hang"), Ok(TaskLabel::Free("hang".into())));
+        assert_eq!(TaskLabel::parse("sip_2").unwrap().name(), "sip_2");
+        for bad in [
+            "",
+            "Hang",
+            "2sip",
+            "has space",
+            "nx",
+            "red",
+            "x",
+            "sip-from",
+        ] {
+            assert!(TaskLabel::parse(bad).is_err(), "{bad}");
+        }
+        assert!(
+            TaskLabel::parse("nx")
                 .unwrap_err()
                 .to_string()
                 .contains("wrap_grasp")

@@ -7,6 +7,7 @@ pub mod convex;
 pub mod density;
 pub mod embedded;
 pub mod error;
+pub mod free_labels;
 pub mod gltf_reader;
 pub mod gripper;
 pub mod label;
@@ -19,8 +20,9 @@ pub mod procedural;
 pub mod urdf;
 
 pub use error::AssetError;
+pub use free_labels::FreeLabels;
 pub use gripper::GripperAsset;
-pub use label::{Affordance, Category};
+pub use label::{Affordance, Category, TaskLabel};
 pub use locate::{NotFound, Want, arg_path, locate, locate_arg};
 pub use mesh::TriangleMesh;
 pub use object::ObjectAsset;

@@ -12,7 +12,8 @@ use serde::Deserialize;
 use super::convex::{ConvexParts, DecompositionParams, default_cache_dir};
 use super::density::PartDensity;
 use super::error::{AssetError, read_toml};
-use super::label::{Affordance, Category};
+use super::free_labels::{FreeLabels, blend};
+use super::label::{Affordance, Category, TaskLabel};
 use super::mesh::{MeshStats, TriangleMesh};
 
 /// The default density when an object.toml gives neither `mass` nor `density`, kg/m³
@@ -83,13 +84,16 @@ impl Default for ObjectOptions {
     }
 }
 
-/// Per-vertex soft affordance scores in [0, 1], in the benchmark's 18 channels.
+/// Per-vertex soft affordance scores in [0, 1]: the benchmark's 18 channels, and beside them
+/// any free labels (names outside the 18) the file carries.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AffordanceLabels {
-    /// The labels the annotation actually provides (the others read as 0).
+    /// The labels of the 18 the annotation actually provides (the others read as 0).
     pub present: Vec<Affordance>,
     /// One row of 18 scores per mesh vertex.
     pub scores: Vec<[f32; 18]>,
+    /// Free labels by name, one column per label (empty when the file has none).
+    pub free: FreeLabels,
 }
 
 impl AffordanceLabels {
@@ -102,17 +106,58 @@ impl AffordanceLabels {
     /// coordinates `bary` (weights of the triangle's three corners).
     pub fn at_triangle(&self, mesh: &TriangleMesh, t: usize, bary: [f32; 3]) -> [f32; 18] {
         let tri = mesh.triangles[t];
-        let mut out = [0.0; 18];
-        for (corner, w) in tri.iter().zip(bary) {
-            for (o, s) in out.iter_mut().zip(&self.scores[*corner as usize]) {
-                *o += w * s;
-            }
-        }
-        // Rounding can carry a weighted sum of ones a hair past 1.
-        out.map(|s| s.clamp(0.0, 1.0))
+        std::array::from_fn(|c| blend(tri.map(|v| self.scores[v as usize][c]), bary))
     }
 
-    /// Reads the label-named vertex properties of a mesh file; `None` when it has none.
+    /// Whether the object carries `label` (one of the 18 it provides, or a free label).
+    pub fn carries(&self, label: &TaskLabel) -> bool {
+        match label {
+            TaskLabel::Known(a) => self.present.contains(a),
+            TaskLabel::Free(name) => self.free.column(name).is_some(),
+        }
+    }
+
+    /// The names of every label carried: the 18 it provides, then the free ones.
+    pub fn carried_names(&self) -> Vec<String> {
+        let known = self.present.iter().map(|a| a.name().to_string());
+        known.chain(self.free.names.iter().cloned()).collect()
+    }
+
+    /// The score of `label` at a point of triangle `t`, interpolated as [`Self::at_triangle`];
+    /// `None` for a free label the object does not carry.
+    pub fn label_at_triangle(
+        &self,
+        mesh: &TriangleMesh,
+        t: usize,
+        bary: [f32; 3],
+        label: &TaskLabel,
+    ) -> Option<f32> {
+        let tri = mesh.triangles[t];
+        match label {
+            TaskLabel::Known(a) => Some(blend(
+                tri.map(|v| self.scores[v as usize][a.channel()]),
+                bary,
+            )),
+            TaskLabel::Free(name) => {
+                let column = self.free.column(name)?;
+                Some(blend(tri.map(|v| column[v as usize]), bary))
+            }
+        }
+    }
+
+    /// The score of `label` at vertex `v`; `None` for a free label the object does not carry.
+    pub fn label_at_vertex(&self, v: usize, label: &TaskLabel) -> Option<f32> {
+        match label {
+            TaskLabel::Known(a) => Some(self.scores[v][a.channel()]),
+            TaskLabel::Free(name) => self.free.column(name).map(|c| c[v]),
+        }
+    }
+
+    /// Reads the label-named vertex properties of a mesh file (or point set): those named
+    /// after one of the 18 fill their channel, every other property with a valid label name
+    /// (not a normal, colour or texture coordinate) is a free label, in file order. `None`
+    /// when it has none of either. Scores outside [0, 1] are errors naming the vertex, for
+    /// both kinds alike.
     pub fn from_vertex_properties(
         path: &Path,
         vertex_count: usize,
@@ -120,8 +165,9 @@ impl AffordanceLabels {
     ) -> Result<Option<AffordanceLabels>, AssetError> {
         let mut present = Vec::new();
         let mut scores = vec![[0.0f32; 18]; vertex_count];
+        let mut free = FreeLabels::default();
         for (name, values) in properties {
-            let Some(label) = Affordance::parse(name) else {
+            let Ok(label) = TaskLabel::parse(name) else {
                 continue;
             };
             if values.len() != vertex_count {
@@ -138,13 +184,25 @@ impl AffordanceLabels {
                     format!("score {} is outside [0, 1]", values[i]),
                 ));
             }
-            for (row, s) in scores.iter_mut().zip(values) {
-                row[label.channel()] = *s;
+            match label {
+                TaskLabel::Known(label) => {
+                    for (row, s) in scores.iter_mut().zip(values) {
+                        row[label.channel()] = *s;
+                    }
+                    present.push(label);
+                }
+                // A free label is its name verbatim (validated), so the file's spelling is
+                // the one scenarios and reports use.
+                TaskLabel::Free(name) => free.set(&name, values.clone()),
             }
-            present.push(label);
         }
         present.sort();
-        Ok((!present.is_empty()).then_some(AffordanceLabels { present, scores }))
+        let any = !present.is_empty() || !free.is_empty();
+        Ok(any.then_some(AffordanceLabels {
+            present,
+            scores,
+            free,
+        }))
     }
 }
 
@@ -393,23 +451,44 @@ impl ObjectAsset {
     /// frame), interpolated over its triangle; `None` when the object has no labels or the
     /// point is not finite.
     pub fn labels_at(&self, point: Vector) -> Option<[f32; 18]> {
-        use parry3d::query::PointQueryWithLocation;
         let labels = self.labels.as_ref()?;
+        Some(match self.surface_location(point)? {
+            SurfacePoint::Triangle(t, bary) => labels.at_triangle(&self.mesh, t, bary),
+            SurfacePoint::Vertex(v) => labels.scores[v],
+        })
+    }
+
+    /// The ground-truth score of `label` (one of the 18 or a free label) at the point of the
+    /// exact mesh nearest to `point`, interpolated as [`Self::labels_at`]; `None` when the
+    /// object does not carry the label or the point is not finite.
+    pub fn label_at(&self, point: Vector, label: &TaskLabel) -> Option<f32> {
+        let labels = self.labels.as_ref()?;
+        match self.surface_location(point)? {
+            SurfacePoint::Triangle(t, bary) => labels.label_at_triangle(&self.mesh, t, bary, label),
+            SurfacePoint::Vertex(v) => labels.label_at_vertex(v, label),
+        }
+    }
+
+    /// Where on the exact mesh the point nearest to `point` lies.
+    fn surface_location(&self, point: Vector) -> Option<SurfacePoint> {
+        use parry3d::query::PointQueryWithLocation;
         if !point.is_finite() {
             return None;
         }
-        match self.exact_shape().as_ref().and_then(|s| s.as_trimesh()) {
-            Some(trimesh) => {
-                let (_, (triangle, location)) =
-                    trimesh.project_local_point_and_get_location(point, false);
-                let bary = location
-                    .barycentric_coordinates()
-                    .unwrap_or([1.0, 0.0, 0.0]);
-                Some(labels.at_triangle(&self.mesh, triangle as usize, bary))
-            }
-            // A mesh parry cannot index (degenerate): fall back to the nearest vertex.
-            None => Some(labels.scores[self.nearest_vertex(point)]),
-        }
+        Some(
+            match self.exact_shape().as_ref().and_then(|s| s.as_trimesh()) {
+                Some(trimesh) => {
+                    let (_, (triangle, location)) =
+                        trimesh.project_local_point_and_get_location(point, false);
+                    let bary = location
+                        .barycentric_coordinates()
+                        .unwrap_or([1.0, 0.0, 0.0]);
+                    SurfacePoint::Triangle(triangle as usize, bary)
+                }
+                // A mesh parry cannot index (degenerate): fall back to the nearest vertex.
+                None => SurfacePoint::Vertex(self.nearest_vertex(point)),
+            },
+        )
     }
 
     /// The exact mesh as a triangle-mesh shape (`None` when parry cannot index it): what a
@@ -458,6 +537,13 @@ impl ObjectAsset {
         let com = rotation * self.mass_properties.local_com;
         Pose::from_parts(Vector::new(x - com.x, y - com.y, -aabb.mins.z), rotation)
     }
+}
+
+/// A point of an object's surface: on a triangle (barycentric weights) or, for a mesh parry
+/// cannot index, at a vertex.
+enum SurfacePoint {
+    Triangle(usize, [f32; 3]),
+    Vertex(usize),
 }
 
 /// `[part_density]` of object.toml: label names to kg/m³; the rest at `density` (default 500).

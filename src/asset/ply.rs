@@ -117,6 +117,12 @@ const STANDARD_VERTEX_PROPERTIES: &[&str] = &[
     "tv",
 ];
 
+/// Whether `name` is a vertex property with a conventional meaning (position, normal,
+/// colour, texture coordinate), never a label's.
+pub fn is_standard_vertex_property(name: &str) -> bool {
+    STANDARD_VERTEX_PROPERTIES.contains(&name)
+}
+
 /// What went wrong reading or writing a PLY file. Every message names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum PlyError {

@@ -38,6 +38,8 @@ pub struct AnnotateArgs {
     cutoff: f32,
     /// Paint LABEL:box:X0,Y0,Z0,X1,Y1,Z1, LABEL:sphere:X,Y,Z,R or
     /// LABEL:cylinder:X0,Y0,Z0,X1,Y1,Z1,R (mesh frame, metres; repeatable; applied last).
+    /// LABEL is one of the 18 or a free label (a lower-case name such as `hang`), written as
+    /// a vertex property of that name after the 18.
     #[arg(long = "region", value_name = "LABEL:VOLUME:NUMBERS")]
     regions: Vec<Region>,
     /// Start from a model's scores for every label of --category (e.g. `geometric`).
@@ -127,12 +129,7 @@ pub fn annotate(a: AnnotateArgs, out: &mut String) -> anyhow::Result<()> {
             out,
             format!(
                 "transferred {} from {}: {} of {} vertices covered ({:.1} %) within {:.1} mm",
-                transferred
-                    .present
-                    .iter()
-                    .map(|l| l.name())
-                    .collect::<Vec<_>>()
-                    .join(", "),
+                transferred.carried_names().join(", "),
                 file.display(),
                 coverage.covered,
                 coverage.vertices,
@@ -152,6 +149,9 @@ pub fn annotate(a: AnnotateArgs, out: &mut String) -> anyhow::Result<()> {
                     }
                 }
                 base.present.sort();
+                for (name, column) in transferred.free.properties() {
+                    base.free.set(&name, column);
+                }
                 base
             }
             None => transferred,
@@ -182,15 +182,10 @@ pub fn annotate(a: AnnotateArgs, out: &mut String) -> anyhow::Result<()> {
     line(
         out,
         format!(
-            "wrote {} ({} labels: {}) and one heat_<label>.png per label",
+            "wrote {} ({} labels: {}) and one heat_<label>.png per label of the 18",
             toml.display(),
-            labels.present.len(),
-            labels
-                .present
-                .iter()
-                .map(|l| l.name())
-                .collect::<Vec<_>>()
-                .join(", ")
+            labels.carried_names().len(),
+            labels.carried_names().join(", ")
         ),
     );
     Ok(())

@@ -105,9 +105,11 @@ pub fn eval_affordance(
                 points: &cloud.points,
                 normals: Some(&cloud.normals),
                 instruction: &instruction,
+                label: None,
             };
             let truth = GroundTruth {
                 labels: &cloud.labels,
+                free: None,
             };
             let result = model.predict(&input, &truth);
             progress.advance(1);

@@ -98,6 +98,7 @@ pub fn read(
                 points: cloud.points,
                 scores: cloud.labels,
                 present,
+                free: crate::asset::FreeLabels::default(),
                 normals: cloud.normals,
                 in_mesh_frame,
                 category: None,
@@ -117,6 +118,7 @@ pub fn read(
                 points: pickled.points,
                 scores,
                 present,
+                free: crate::asset::FreeLabels::default(),
                 // The benchmark's clouds carry no normals; they are centred and scaled.
                 normals: Vec::new(),
                 in_mesh_frame: false,

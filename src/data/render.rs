@@ -7,11 +7,11 @@ use std::sync::Arc;
 use rapier3d::math::Vector;
 use serde::Serialize;
 
-use crate::asset::{Affordance, AssetError, ObjectAsset};
+use crate::asset::{Affordance, AssetError, FreeLabels, ObjectAsset};
 use crate::sensor::camera::{CameraBuilder, CameraError, DEFAULT_FOV_Y_DEG};
 use crate::sensor::noise::DepthNoise;
 use crate::sensor::render::{MeshBvhCache, RenderError, RenderScene};
-use crate::sensor::sampling::SamplingMethod;
+use crate::sensor::sampling::{SamplingMethod, sample_indices};
 use crate::sensor::{Camera, DepthFrame, PointCloud};
 use crate::sim::{SimParams, World, WorldBuilder};
 
@@ -162,9 +162,21 @@ pub fn render_view(
 /// The object's labelled partial cloud in the world frame, `n` points by farthest-point
 /// sampling.
 pub fn partial_cloud(frame: &DepthFrame, object: &ObjectAsset, n: usize, seed: u64) -> PointCloud {
-    frame
-        .object_cloud(0, object)
-        .sample(n, SamplingMethod::Farthest, seed)
+    partial_cloud_with_free(frame, object, n, seed).0
+}
+
+/// [`partial_cloud`] and the object's free labels at the same sampled points (empty when it
+/// carries none).
+pub fn partial_cloud_with_free(
+    frame: &DepthFrame,
+    object: &ObjectAsset,
+    n: usize,
+    seed: u64,
+) -> (PointCloud, FreeLabels) {
+    let cloud = frame.object_cloud(0, object);
+    let indices = sample_indices(&cloud.points, n, SamplingMethod::Farthest, seed);
+    let free = frame.object_free_labels(0, object).select(&indices);
+    (cloud.select(&indices), free)
 }
 
 /// The view of `options` of `object` standing in its rest pose on the table (noise applied):
@@ -238,12 +250,16 @@ pub fn render_object(
                 .map_err(|e| write_err(&e))?
         }
         Format::Ply => {
-            let cloud = partial_cloud(&frame, &asset, options.points, options.seed);
+            let (cloud, free) =
+                partial_cloud_with_free(&frame, &asset, options.points, options.seed);
             points = cloud.len();
-            cloud.write_ply(out).map_err(|e| write_err(&e))?;
+            cloud
+                .write_ply_with_free(out, &free)
+                .map_err(|e| write_err(&e))?;
         }
         Format::Npz => {
-            let cloud = partial_cloud(&frame, &asset, options.points, options.seed);
+            let (cloud, free) =
+                partial_cloud_with_free(&frame, &asset, options.points, options.seed);
             points = cloud.len();
             // An object without labels or class (a scanned mesh) still gives a sample: no
             // `labels` array, `has_labels = 0`, category `unknown`.
@@ -253,7 +269,11 @@ pub fn render_object(
                 intrinsics: frame.camera.intrinsics.matrix(),
                 camera_pose: crate::sensor::camera::camera_matrix(&frame.camera.pose),
             };
-            crate::sensor::io::npz::write_sample_npz(out, &sample).map_err(|e| write_err(&e))?;
+            let mut arrays = sample.to_arrays().map_err(|e| write_err(&e))?;
+            arrays.extend(
+                crate::sensor::io::npz::free_label_arrays(&free).map_err(|e| write_err(&e))?,
+            );
+            crate::sensor::io::npz::write_array_npz(out, &arrays).map_err(|e| write_err(&e))?;
         }
     }
     Ok(RenderSummary {

@@ -5,7 +5,7 @@ use serde::Serialize;
 
 use super::trial::{FailureCause, TrialOutcome};
 use crate::asset::ObjectAsset;
-use crate::asset::label::Affordance;
+use crate::asset::label::TaskLabel;
 use crate::sim::FingerContact;
 
 /// Why a trial was not a task success (written in reports by its name).
@@ -124,15 +124,15 @@ pub fn region_hit(
 pub fn score_outcome(
     outcome: &TrialOutcome,
     object: &ObjectAsset,
-    affordance: Affordance,
+    affordance: &TaskLabel,
     predicted: impl Fn([f32; 3]) -> Option<f32>,
     threshold: f32,
 ) -> TaskScore {
     let contacts = touching_contacts(outcome);
+    // One rule for the 18 and free labels: a contact is in the region where the label's
+    // interpolated ground truth is >= 0.5.
     let affordance_hit = region_hit(contacts, |p| {
-        object
-            .labels_at(p.into())
-            .map(|s| s[affordance.channel()] >= 0.5)
+        object.label_at(p.into(), affordance).map(|s| s >= 0.5)
     });
     let predicted_hit = region_hit(contacts, |p| predicted(p).map(|s| s >= 0.5));
     let held = outcome.success;

@@ -4,8 +4,8 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::asset::Affordance;
 use crate::asset::ply::{PlyError, PlyMesh, write_binary_ply};
+use crate::asset::{Affordance, FreeLabels};
 
 /// A point cloud in some frame (the world's, unless said otherwise).
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -36,6 +36,13 @@ impl PointCloud {
     /// normals, then one float property per affordance label (named as in
     /// [`Affordance::name`]) when there are labels. Written atomically.
     pub fn write_ply(&self, path: &Path) -> Result<(), PlyError> {
+        self.write_ply_with_free(path, &FreeLabels::default())
+    }
+
+    /// [`PointCloud::write_ply`], with the free labels `free` (one score per point) as further
+    /// float properties by name after the 18: the 18's layout is unchanged, and a reader that
+    /// knows only the 18 skips them.
+    pub fn write_ply_with_free(&self, path: &Path, free: &FreeLabels) -> Result<(), PlyError> {
         let mut vertex_properties = Vec::new();
         if self.normals.len() == self.points.len() && !self.points.is_empty() {
             for (k, name) in ["nx", "ny", "nz"].iter().enumerate() {
@@ -53,6 +60,7 @@ impl PointCloud {
                 ));
             }
         }
+        vertex_properties.extend(free.properties());
         let ply = PlyMesh {
             vertices: self.points.clone(),
             triangles: Vec::new(),

@@ -6,7 +6,7 @@ use serde::Serialize;
 
 use super::camera::Camera;
 use super::cloud::PointCloud;
-use crate::asset::ObjectAsset;
+use crate::asset::{FreeLabels, ObjectAsset};
 
 /// What a pixel's ray hit.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
@@ -117,6 +117,23 @@ impl DepthFrame {
             }
         }
         cloud
+    }
+
+    /// The free labels of object `index` interpolated at the same hits, in the same order,
+    /// as [`DepthFrame::object_cloud`]'s points (none when the object carries none): they
+    /// travel beside the cloud's 18-channel rows, never inside them.
+    pub fn object_free_labels(&self, index: usize, object: &ObjectAsset) -> FreeLabels {
+        let Some(source) = object.labels.as_ref().map(|l| &l.free) else {
+            return FreeLabels::default();
+        };
+        let mut out = FreeLabels::with_names(&source.names);
+        for hit in self.pixels.iter().flatten() {
+            if hit.target == HitTarget::Object(index) {
+                let corners = object.mesh.triangles[hit.triangle as usize];
+                out.push_at_triangle(source, corners, hit.barycentric);
+            }
+        }
+        out
     }
 
     /// The pixels within `radius` pixels (in both image axes) of one that saw object

@@ -14,9 +14,9 @@ use serde::Serialize;
 use super::scenario::{CameraSpec, Placement, Scenario, ScenarioError};
 use crate::affordance::model::resolved_label;
 use crate::affordance::model::{GroundTruth, Model, ModelInput};
-use crate::asset::label::Affordance;
+use crate::asset::label::TaskLabel;
 use crate::asset::pose::rotation_from_rpy;
-use crate::asset::{GripperAsset, ObjectAsset};
+use crate::asset::{FreeLabels, GripperAsset, ObjectAsset};
 use crate::grasp::quality::{ContactPoint, GraspQuality, QualityOptions, grasp_quality};
 use crate::grasp::score::{
     TaskFailure, TaskScore, score_outcome, score_unexecuted, touching_contacts,
@@ -27,7 +27,7 @@ use crate::grasp::{
 };
 use crate::seed::derive_seed;
 use crate::sensor::render::{MeshBvhCache, RenderScene};
-use crate::sensor::sampling::SamplingMethod;
+use crate::sensor::sampling::{SamplingMethod, sample_indices};
 use crate::sensor::{Camera, CameraBuilder, DepthFrame, HitTarget, PointCloud};
 use crate::sim::{World, WorldBuilder};
 
@@ -41,8 +41,8 @@ pub struct ScenarioAssets {
     pub geometry: GripperGeometry,
     /// Its objects, in the scenario's order.
     pub objects: Vec<Arc<ObjectAsset>>,
-    /// The affordance the task means.
-    pub affordance: Affordance,
+    /// The label the task means: one of the 18 or a free label the target carries.
+    pub affordance: TaskLabel,
     /// How trials run.
     pub config: TrialConfig,
     /// Ray-casting structures of the object meshes.
@@ -75,7 +75,8 @@ impl ScenarioAssets {
             .map_err(|e| asset_error("object.path", &e))?;
         let affordance = match scenario
             .affordance
-            .or_else(|| resolved_label(&scenario.instruction))
+            .clone()
+            .or_else(|| resolved_label(&scenario.instruction).map(TaskLabel::Known))
         {
             Some(a) => a,
             None => {
@@ -88,12 +89,29 @@ impl ScenarioAssets {
                 ));
             }
         };
-        if objects[scenario.target].labels.is_none() {
+        let target = &objects[scenario.target];
+        let Some(labels) = &target.labels else {
             return Err(asset_error(
                 "object.target",
                 &format!(
                     "object `{}` has no affordance labels to score contacts against",
-                    objects[scenario.target].name
+                    target.name
+                ),
+            ));
+        };
+        // A free label means something only on an object that carries it; one of the 18
+        // reads as 0 where not annotated, as it always has.
+        if let TaskLabel::Free(name) = &affordance
+            && !labels.carries(&affordance)
+        {
+            return Err(ScenarioError::invalid_at(
+                &scenario.file,
+                scenario.affordance_line,
+                crate::error::field("affordance"),
+                format!(
+                    "object `{}` does not carry the label `{name}`; it carries: {}",
+                    target.name,
+                    labels.carried_names().join(", ")
                 ),
             ));
         }
@@ -225,6 +243,8 @@ pub fn trial_seed(scenario: &Scenario, index: usize) -> u64 {
 struct Observed {
     /// The target's sampled cloud (world frame, normals, ground-truth labels).
     cloud: PointCloud,
+    /// The target's free labels at the same points (ground truth, for the oracle only).
+    free: FreeLabels,
     /// Points of the other objects.
     obstacles: Vec<[f32; 3]>,
     /// Target points before sampling.
@@ -312,11 +332,13 @@ fn episode(
         points: &normalised.points,
         normals: Some(&normalised.normals),
         instruction: &s.instruction,
+        label: Some(&assets.affordance),
     };
     let prediction = model.predict(
         &input,
         &GroundTruth {
             labels: &observed.cloud.labels,
+            free: Some(&observed.free),
         },
     );
     timings.model_ms = ms(t);
@@ -462,7 +484,7 @@ fn finish(
     let score = score_outcome(
         &outcome,
         object,
-        assets.affordance,
+        &assets.affordance,
         predicted,
         s.task_threshold,
     );
@@ -745,6 +767,7 @@ fn observe(
     let (lo, hi) = assets.objects[target].mesh.aabb();
     let centre = world.object_pose(target).transform_point((lo + hi) / 2.0);
     let mut target_clouds = Vec::new();
+    let mut target_free = Vec::new();
     let mut obstacle_clouds = Vec::new();
     let mut first_frame = None;
     let mut cameras = Vec::with_capacity(s.cameras.len());
@@ -759,6 +782,7 @@ fn observe(
             )
             .map_err(|e| e.to_string())?;
         target_clouds.push(frame.object_cloud(target, &assets.objects[target]));
+        target_free.push(frame.object_free_labels(target, &assets.objects[target]));
         for (i, o) in assets.objects.iter().enumerate() {
             if i != target {
                 obstacle_clouds.push(frame.object_cloud(i, o));
@@ -775,11 +799,14 @@ fn observe(
     }
     let fused = PointCloud::fuse(&target_clouds);
     let observed = fused.len();
-    let cloud = fused.sample(
+    let sampled = sample_indices(
+        &fused.points,
         s.points,
         SamplingMethod::Farthest,
         derive_seed(seed, &["sample"]),
     );
+    let cloud = fused.select(&sampled);
+    let free = FreeLabels::fuse(&target_free).select(&sampled);
     let obstacles = PointCloud::fuse(&obstacle_clouds)
         .sample(
             1024,
@@ -789,6 +816,7 @@ fn observe(
         .points;
     Ok(Observed {
         cloud,
+        free,
         obstacles,
         observed,
         first_frame,

@@ -102,6 +102,11 @@ impl AffordanceModel for Learned {
         }
     }
 
+    /// One input channel per label of the 18: a free label has none.
+    fn open_vocabulary(&self) -> bool {
+        false
+    }
+
     fn predict(&self, input: &ModelInput) -> Result<Vec<f32>, ModelError> {
         let label = self
             .resolver

@@ -35,6 +35,7 @@ use npyz::zip::write::FileOptions;
 use npyz::{DType, TypeStr};
 
 use super::{DatasetIoError, EncodeError, check_cloud, check_normals, write_encoded};
+use crate::asset::FreeLabels;
 use crate::asset::label::Category;
 use crate::sensor::PointCloud;
 
@@ -208,6 +209,35 @@ impl NpzSample<'_> {
         ]);
         Ok(arrays)
     }
+}
+
+/// The arrays of a sample's free labels (names outside the 18), written after the sample's
+/// own: `free_label_names` (`<U`, `[K]`, in file order) and `free_labels` (`<f4`, `[N, K]`,
+/// column `k` is label `free_label_names[k]`). None at all when there are no free labels, so
+/// a sample without them has exactly the arrays and bytes it had before.
+pub fn free_label_arrays(free: &FreeLabels) -> Result<Vec<(&'static str, NpyArray)>, EncodeError> {
+    if free.is_empty() {
+        return Ok(Vec::new());
+    }
+    let n = free.columns.first().map_or(0, Vec::len);
+    Ok(vec![
+        (
+            "free_label_names",
+            NpyArray::new(
+                "free_label_names",
+                &[free.names.len()],
+                NpyData::Str(free.names.clone()),
+            )?,
+        ),
+        (
+            "free_labels",
+            NpyArray::new(
+                "free_labels",
+                &[n, free.names.len()],
+                NpyData::F32(free.rows()),
+            )?,
+        ),
+    ])
 }
 
 /// Reads a sample's cloud back from its archive: `points`, `normals` and, when the sample

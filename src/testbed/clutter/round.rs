@@ -317,8 +317,13 @@ fn round(c: &Clutter, id: usize, seed: u64) -> RoundRecord {
                 let object = &c.objects[present[f].set_index];
                 verdict.first_removed = Some(object.name.clone());
                 if Some(f) == target && task.matches(object) {
-                    let score =
-                        score_outcome(&outcome, object, task.affordance, |_| None, TASK_THRESHOLD);
+                    let score = score_outcome(
+                        &outcome,
+                        object,
+                        &crate::asset::TaskLabel::Known(task.affordance),
+                        |_| None,
+                        TASK_THRESHOLD,
+                    );
                     verdict.affordance_hit = score.affordance_hit;
                     verdict.success = score.affordance_hit.is_some_and(|h| h >= TASK_THRESHOLD);
                 }
@@ -423,9 +428,11 @@ fn score_points(c: &Clutter, seen: &Seen) -> Result<Option<Vec<f32>>, String> {
                     points: &normalised.points,
                     normals: Some(&normalised.normals),
                     instruction,
+                    label: None,
                 },
                 &GroundTruth {
                     labels: &cloud.labels,
+                    free: None,
                 },
             )
             .map_err(|e| e.to_string())

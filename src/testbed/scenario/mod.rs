@@ -20,7 +20,7 @@ pub mod builder;
 
 pub use builder::{ObjectSpec, ScenarioBuilder};
 
-use crate::asset::label::Affordance;
+use crate::asset::label::TaskLabel;
 use crate::asset::{Want, locate, locate_arg};
 use crate::grasp::policy::check_policy_spec;
 use crate::grasp::{Disturbances, TaskFailure, TrialConfig};
@@ -359,8 +359,12 @@ pub struct Scenario {
     pub points: usize,
     /// The instruction given to the model.
     pub instruction: String,
-    /// The affordance the task means, when stated (otherwise the resolver's label).
-    pub affordance: Option<Affordance>,
+    /// The label the task means, when stated (otherwise the resolver's label): one of the
+    /// 18, or a free label, which the target object must carry (checked when its assets
+    /// load, [`crate::testbed::episode::ScenarioAssets::load`]).
+    pub affordance: Option<TaskLabel>,
+    /// The line of `affordance` in the file (0 when not in a file), for that check's error.
+    pub affordance_line: usize,
     /// The model SPEC.
     pub model: Located,
     /// The policy name.
@@ -486,18 +490,12 @@ impl Scenario {
         }
         let affordance = match &file.affordance {
             None => None,
-            Some(a) => Some(Affordance::parse(a.get_ref()).ok_or_else(|| {
-                v.invalid(
-                    a.span(),
-                    "affordance",
-                    format!(
-                        "`{}` is not one of the 18 labels ({})",
-                        a.get_ref(),
-                        Affordance::ALL.map(|l| l.name()).join(", ")
-                    ),
-                )
-            })?),
+            Some(a) => Some(
+                TaskLabel::parse(a.get_ref())
+                    .map_err(|e| v.invalid(a.span(), "affordance", e.to_string()))?,
+            ),
         };
+        let affordance_line = file.affordance.as_ref().map_or(0, |a| v.line(a.span()));
         if let Err(e) = check_policy_spec(file.policy.get_ref()) {
             return Err(v.invalid(file.policy.span(), "policy", e.to_string()));
         }
@@ -556,6 +554,7 @@ impl Scenario {
             points: file.sensor.points,
             instruction: file.instruction,
             affordance,
+            affordance_line,
             model: v.located(&file.model),
             policy: v.located(&file.policy),
             task_threshold: file.task_threshold,
@@ -743,7 +742,9 @@ yaw_deg = [60.0, 120.0]
         );
         let range = MINIMAL.replace("[60.0, 120.0]", "[120.0, 60.0]");
         assert!(parse(&range).unwrap_err().to_string().contains(":7:"));
-        let label = format!("affordance = \"hold\"\n{MINIMAL}");
+        // `hold` would be a free label (checked against the target when its assets load);
+        // a name that is no label at all is refused here.
+        let label = format!("affordance = \"Hold it\"\n{MINIMAL}");
         let e = parse(&label).unwrap_err().to_string();
         assert!(e.contains(":1: field `affordance`"), "{e}");
     }
