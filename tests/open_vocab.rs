@@ -335,8 +335,9 @@ fn a_label_the_target_lacks_is_an_error_naming_file_line_and_its_labels() {
         + 1;
     assert!(e.contains(&format!("{}:{line}", file.display())), "{e}");
     assert!(e.contains("`hook`"), "{e}");
+    // The labels it carries: its 18 in channel order, then its free ones in file order.
     assert!(
-        e.contains("contain, pourable, wrap_grasp, grasp, hang, sip") || e.contains("hang, sip"),
+        e.contains("grasp, contain, wrap_grasp, pourable, hang, sip"),
         "{e}"
     );
 }
@@ -349,11 +350,12 @@ fn models_of_the_18_fail_each_trial_on_a_free_label_and_the_run_completes() {
         "onnx:{}",
         repo("tests/fixtures/models/tiny_affordance.onnx").display()
     );
-    for (model, name) in [
-        ("geometric", "geometric"),
-        ("learned", "learned"),
-        (onnx.as_str(), ""),
-    ] {
+    let mut closed = vec![("geometric", "geometric"), ("learned", "learned")];
+    // A build without the `onnx` feature has no ONNX model to ask.
+    if cfg!(feature = "onnx") {
+        closed.push((onnx.as_str(), "model "));
+    }
+    for (model, name) in closed {
         let file = scenario_file(&dir, &folder, "hang", model, "Hang the mug on the hook");
         let records = trials(&file, model);
         assert_eq!(records.len(), 3, "{model}");

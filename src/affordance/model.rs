@@ -243,7 +243,7 @@ impl Model {
         inputs: &[ModelInput],
         truths: &[GroundTruth],
     ) -> Vec<Result<Vec<f32>, ModelError>> {
-        let raw = match self {
+        let raw: Vec<Result<Vec<f32>, ModelError>> = match self {
             Model::Oracle(resolver) => inputs
                 .iter()
                 .enumerate()

@@ -385,7 +385,8 @@ pub fn paint_regions(
 }
 
 /// Writes a labelled object folder: `dir/mesh.ply` (the mesh with one float vertex property
-/// per present label of the 18, then one per free label, by name) and `dir/object.toml` naming it, with `category` when known.
+/// per present label of the 18, then one per free label, by name) and `dir/object.toml`
+/// naming it, with `category` when known.
 pub fn write_labelled_object(
     dir: &Path,
     name: &str,
