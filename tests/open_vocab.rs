@@ -231,7 +231,7 @@ fn render_writes_free_labels_as_separate_named_arrays() {
     let bytes = std::fs::read(&free_npz).unwrap();
     let text = String::from_utf8_lossy(&bytes);
     assert!(text.contains("free_label_names.npy") && text.contains("'descr': '<U4'"));
-    assert!(text.contains("'shape': (512, 2)"));
+    assert!(text.contains("'shape': (512, 2, )") && text.contains("'shape': (2, )"));
     // The .ply carries them as properties after the 18.
     let ply = dir.join("free.ply");
     let o = graspbed(
