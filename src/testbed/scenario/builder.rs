@@ -341,6 +341,7 @@ mod tests {
             s.file = PathBuf::new();
             s.model.line = 0;
             s.policy.line = 0;
+            s.affordance_line = 0;
             s
         };
         assert_eq!(strip(built), strip(file));
