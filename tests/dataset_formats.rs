@@ -5,35 +5,14 @@
 
 mod common;
 
-use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Command;
 
-use common::{graspbed, temp_dir};
+use common::{files, graspbed, temp_dir};
 use graspbed::sensor::io::unpickle::unpickle;
 
 const OBJECTS: [&str; 3] = ["objects/mug_000", "objects/knife_000", "objects/bowl_001"];
 const POINTS: usize = 256;
-
-/// Every file under `dir` (samples included), relative path -> bytes.
-fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                out.insert(
-                    p.strip_prefix(dir).unwrap().to_string_lossy().into_owned(),
-                    std::fs::read(&p).unwrap(),
-                );
-            }
-        }
-    }
-    out
-}
 
 fn run(args: &[&str]) {
     let o = graspbed(args, 2);

@@ -13,7 +13,6 @@ use graspbed::grasp::policy::{ExternalPolicy, HttpPolicy, Observation, PolicyErr
 use graspbed::grasp::{GraspPolicy, GripperGeometry, TaskFailure};
 use graspbed::rpc::{Channel, HttpOptions};
 use graspbed::testbed::episode::{ScenarioAssets, TrialRecord};
-use graspbed::testbed::runner::{Cell, Pool, RunPlan, run_cells};
 use graspbed::testbed::scenario::Scenario;
 use rand::SeedableRng;
 use rapier3d::math::Vector;
@@ -127,18 +126,7 @@ fn knife(trials: usize) -> ScenarioAssets {
 }
 
 fn records(assets: &ScenarioAssets, policy: &str, trials: usize) -> Vec<TrialRecord> {
-    let cell = Cell::new(&assets.scenario, policy, "oracle", &mut Pool::default()).unwrap();
-    let cells = [cell];
-    let plan = RunPlan {
-        assets,
-        cells: &cells,
-        trials,
-        owns: &|_| true,
-    };
-    run_cells(&plan, &graspbed::progress::Silent)
-        .unwrap()
-        .remove(0)
-        .trials
+    common::cell_trials(assets, policy, "oracle", trials)
 }
 
 #[test]

@@ -17,7 +17,6 @@ use graspbed::asset::ply::{PlyMesh, read_ply, write_binary_ply};
 use graspbed::asset::{Affordance, ObjectAsset, TaskLabel};
 use graspbed::grasp::TaskFailure;
 use graspbed::testbed::episode::{ScenarioAssets, TrialRecord};
-use graspbed::testbed::runner::{Cell, Pool, RunPlan, run_cells};
 use graspbed::testbed::scenario::Scenario;
 
 /// Writes the free-label mug into `dir` (mesh.ply + object.toml) and returns its folder.
@@ -80,20 +79,8 @@ fn scenario_file(
 
 /// The trials of one (affordance policy, `model`) cell of the scenario at `file`.
 fn trials(file: &Path, model: &str) -> Vec<TrialRecord> {
-    let scenario = Scenario::load(file).unwrap();
-    let assets = ScenarioAssets::load(scenario).unwrap();
-    let cell = Cell::new(&assets.scenario, "affordance", model, &mut Pool::default()).unwrap();
-    let cells = [cell];
-    let plan = RunPlan {
-        assets: &assets,
-        cells: &cells,
-        trials: assets.scenario.trials,
-        owns: &|_| true,
-    };
-    run_cells(&plan, &graspbed::progress::Silent)
-        .unwrap()
-        .remove(0)
-        .trials
+    let assets = ScenarioAssets::load(Scenario::load(file).unwrap()).unwrap();
+    common::cell_trials(&assets, "affordance", model, assets.scenario.trials)
 }
 
 #[test]

@@ -127,3 +127,46 @@ pub fn top_down(x: f32, y: f32, z: f32, yaw: f32) -> Grasp {
         width: None,
     }
 }
+
+/// Every file under `dir` (samples included), relative path -> bytes.
+pub fn files(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    let mut out = std::collections::BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.insert(
+                    p.strip_prefix(dir).unwrap().to_string_lossy().into_owned(),
+                    std::fs::read(&p).unwrap(),
+                );
+            }
+        }
+    }
+    out
+}
+
+/// The trials of one (`policy`, `model`) cell of `assets`' scenario, `trials` of them, run
+/// in this process on the crate's scheduler (a fresh pool, no progress output).
+pub fn cell_trials(
+    assets: &graspbed::testbed::episode::ScenarioAssets,
+    policy: &str,
+    model: &str,
+    trials: usize,
+) -> Vec<graspbed::testbed::episode::TrialRecord> {
+    use graspbed::testbed::runner::{Cell, Pool, RunPlan, run_cells};
+    let cell = Cell::new(&assets.scenario, policy, model, &mut Pool::default()).unwrap();
+    let cells = [cell];
+    let plan = RunPlan {
+        assets,
+        cells: &cells,
+        trials,
+        owns: &|_| true,
+    };
+    run_cells(&plan, &graspbed::progress::Silent)
+        .unwrap()
+        .remove(0)
+        .trials
+}

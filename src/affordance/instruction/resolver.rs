@@ -271,6 +271,15 @@ pub struct Explanation {
     pub resolution: Resolution,
 }
 
+/// `items` joined with commas, or "none": one line of [`Explanation::to_text`].
+fn list_or_none(items: &[String]) -> String {
+    if items.is_empty() {
+        "none".to_string()
+    } else {
+        items.join(", ")
+    }
+}
+
 impl Explanation {
     /// The explanation as text, for `graspbed resolve --explain`.
     pub fn to_text(&self) -> String {
@@ -318,30 +327,14 @@ impl Explanation {
                 .iter()
                 .map(|(l, v)| format!("{l} +{v:.2}"))
                 .collect();
-            let _ = writeln!(
-                s,
-                "encoder evidence: {}",
-                if added.is_empty() {
-                    "none".to_string()
-                } else {
-                    added.join(", ")
-                }
-            );
+            let _ = writeln!(s, "encoder evidence: {}", list_or_none(&added));
         }
         let scores: Vec<String> = self
             .scores
             .iter()
             .map(|(l, v)| format!("{l} {v:.2}"))
             .collect();
-        let _ = writeln!(
-            s,
-            "scores: {}",
-            if scores.is_empty() {
-                "none".to_string()
-            } else {
-                scores.join(", ")
-            }
-        );
+        let _ = writeln!(s, "scores: {}", list_or_none(&scores));
         match r.label {
             Some(l) => {
                 let _ = writeln!(s, "label: {l}  confidence: {:.2}", r.confidence);
