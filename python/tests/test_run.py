@@ -46,7 +46,7 @@ def test_scenario_from_fields_equals_the_file_it_describes(scenario):
     )
     a, b = built.to_dict(), scenario.to_dict()
     for d in (a, b):
-        d.pop("file"), d["model"].pop("line"), d["policy"].pop("line")
+        d.pop("file"), d.pop("affordance_line"), d["model"].pop("line"), d["policy"].pop("line")
     assert a == b
     # Same scenario, same seeded trials: the built one runs exactly as the file.
     ra = graspbed.run(built, trials=2).records
