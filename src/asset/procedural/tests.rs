@@ -347,8 +347,9 @@ fn categories_without_a_family_are_an_error() {
 /// family must come with regenerated assets (objects made by hand or other tools are skipped).
 #[test]
 fn shipped_objects_match_the_generator() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("objects");
-    let Ok(entries) = std::fs::read_dir(&root) else {
+    // cargo runs unit tests from the package root.
+    let root = Path::new("objects");
+    let Ok(entries) = std::fs::read_dir(root) else {
         return;
     };
     let folders: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();

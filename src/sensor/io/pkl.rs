@@ -772,9 +772,8 @@ mod tests {
     }
 
     fn fixture(name: &str) -> std::path::PathBuf {
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/fixtures/pkl")
-            .join(name)
+        // cargo runs unit tests from the package root; nothing here is compiled into the binary.
+        Path::new("tests/fixtures/pkl").join(name)
     }
 
     /// What tests/python/make_affordancenet_pkl.py writes for synthetic entry `k`, point `i`.

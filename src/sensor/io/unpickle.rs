@@ -1135,8 +1135,8 @@ mod tests {
     #[test]
     fn every_corrupted_byte_is_an_answer_never_a_panic() {
         let array = std::fs::read(
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("tests/fixtures/pkl/p2_numpy1_f4_column.pkl"),
+            // cargo runs unit tests from the package root.
+            "tests/fixtures/pkl/p2_numpy1_f4_column.pkl",
         )
         .unwrap();
         for input in [SMALL, &array[..]] {
